@@ -1,0 +1,38 @@
+# gantry-env: every target creates .venv and installs into it first.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+PIP := $(PY) -m pip
+export MUJOCO_GL ?= egl
+export PYOPENGL_PLATFORM ?= egl
+
+.PHONY: venv demo test test-slow lint bench clean
+
+$(VENV)/.installed: pyproject.toml constraints.txt
+	$(PYTHON) -m venv $(VENV)
+	$(PIP) install -q --upgrade pip
+	$(PIP) install -q -c constraints.txt -e ".[train,test,dev]"
+	touch $@
+
+venv: $(VENV)/.installed
+
+demo: venv
+	$(PY) -m train.demo
+
+test: venv
+	$(PY) -m pytest -q
+
+test-slow: venv
+	$(PY) -m pytest -q -m slow
+
+lint: venv
+	$(PY) -m ruff check gantry_env train tests benchmarks
+	$(PY) -m mypy
+
+bench: venv
+	$(PY) -m benchmarks.kinematics_speed
+	$(PY) -m benchmarks.ik_benchmark
+	$(PY) -m benchmarks.throughput
+
+clean:
+	rm -rf $(VENV) build dist *.egg-info

@@ -1,0 +1,145 @@
+"""The one place for the gantry's numbers and names.
+
+Units: metres [m], radians [rad], kilograms [kg], seconds [s], newtons [N], newton-metres [N m].
+Sources: ``shared/SPEC.md`` (restating the ENPM662 "Gantry Robot" report, 7:1 scale model).
+The MJCF in ``assets/`` is written from these numbers; ``tests/test_model.py`` proves the two agree
+(body placement, joint ranges, masses, actuator limits), and ``tests/test_kinematics.py`` proves the
+analytic kinematics equal MuJoCo's at random configurations.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+# --------------------------------------------------------------------------------------------
+# Names (joints, actuators, sites, bodies, files). Code looks elements up by these, never by index.
+# --------------------------------------------------------------------------------------------
+GANTRY_JOINTS: tuple[str, ...] = ("girder_x", "crab_y")
+ARM_JOINTS: tuple[str, ...] = ("joint1", "joint2", "joint3", "joint4", "joint5", "joint6")
+JOINTS: tuple[str, ...] = GANTRY_JOINTS + ARM_JOINTS  # the 8 DOF, in the order of q
+FINGER_JOINTS: tuple[str, ...] = ("finger_left", "finger_right")
+ACTUATORS: tuple[str, ...] = JOINTS  # position actuators named after their joints
+GRIPPER_ACTUATOR = "gripper"
+
+SITE_ARM_BASE = "arm_base"  # DH frame 0
+SITE_WRIST = "wrist"  # DH frame 6 (the wrist centre)
+SITE_TCP = "tcp"  # gripper centre point between the fingertips
+SITE_TARGET = "target"  # goal marker (visual only)
+
+BODY_GIRDER = "girder"
+BODY_CRAB = "crab"
+BODY_OBJECT = "object"  # the box of pick-and-place
+JOINT_OBJECT = "object_free"
+KEYFRAME_HOME = "home"
+CAMERA_OVERVIEW = "overview"
+
+ASSETS_DIR_NAME = "assets"
+GANTRY_XML = "gantry.xml"  # the robot alone
+SCENE_XML = "scene.xml"  # robot + floor, lights, cameras, goal marker
+PICK_AND_PLACE_XML = "scene_pick_and_place.xml"  # scene + the box
+
+# --------------------------------------------------------------------------------------------
+# The frame (static structure), report table: height 642.86 mm, runway 2142.86 mm, girder 1430 mm.
+# World origin: on the floor, at the centre of the frame; x along the runway beams.
+# --------------------------------------------------------------------------------------------
+FRAME_HEIGHT = 0.64286  # [m] floor to top of the runway beams
+RUNWAY_LENGTH = 2.14286  # [m] along x
+GIRDER_LENGTH = 1.430  # [m] along y (distance between runway beam centre lines)
+POST_SIZE = 0.06  # [m] square section of the corner posts
+BEAM_SIZE = 0.06  # [m] square section of runway and cross beams
+GIRDER_SECTION = (0.08, 0.06)  # [m] girder width (x) and height (z)
+
+# Gantry travel [m]: the spans less the clearances that posts, cross beams and the crab need.
+GIRDER_X_RANGE = (-0.95, 0.95)  # [m]
+CRAB_Y_RANGE = (-0.60, 0.60)  # [m]
+
+# --------------------------------------------------------------------------------------------
+# The arm: DH table (Spong): T(i-1 -> i) = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i),
+# theta_i = q_i + DH_THETA_OFFSET[i].
+# --------------------------------------------------------------------------------------------
+DH_D = np.array([0.026, 0.029, -0.0175, 0.14249, 0.0, 0.0])  # [m]
+DH_A = np.array([0.0, 0.10252, 0.0, 0.0, 0.0, 0.0])  # [m]
+DH_ALPHA = np.array([-np.pi / 2, 0.0, np.pi / 2, np.pi / 2, -np.pi / 2, 0.0])  # [rad]
+DH_THETA_OFFSET = np.array([0.0, -np.pi / 2, np.pi / 2, np.pi / 2, 0.0, 0.0])  # [rad]
+for _a in (DH_D, DH_A, DH_ALPHA, DH_THETA_OFFSET):
+    _a.setflags(write=False)
+
+ARM_LOWER = np.array([-np.pi, -np.pi / 2, -np.pi / 2, -np.pi, -np.pi / 2, -np.pi])  # [rad]
+ARM_UPPER = -ARM_LOWER  # [rad]
+Q_LOWER = np.concatenate([[GIRDER_X_RANGE[0], CRAB_Y_RANGE[0]], ARM_LOWER])  # (8,) [m, m, rad...]
+Q_UPPER = np.concatenate([[GIRDER_X_RANGE[1], CRAB_Y_RANGE[1]], ARM_UPPER])  # (8,)
+for _a in (ARM_LOWER, ARM_UPPER, Q_LOWER, Q_UPPER):
+    _a.setflags(write=False)
+
+# Mounting. Total arm length 450 mm = base column + DH chain at zero pose (271.01 mm) + gripper.
+ARM_TOTAL_LENGTH = 0.450  # [m]
+DH_ZERO_LENGTH = 0.27101  # [m] |o6| at the zero pose, along z0
+TOOL_LENGTH = 0.095  # [m] frame 6 origin -> tcp, along z6
+BASE_COLUMN_LENGTH = ARM_TOTAL_LENGTH - DH_ZERO_LENGTH - TOOL_LENGTH  # [m] 0.08399
+TCP_ZERO_CLEARANCE = 0.015  # [m] tcp height above the floor at the zero pose (arm straight down)
+ARM_BASE_HEIGHT = TCP_ZERO_CLEARANCE + TOOL_LENGTH + DH_ZERO_LENGTH  # [m] world z of DH frame 0
+CRAB_BOTTOM_HEIGHT = ARM_BASE_HEIGHT + BASE_COLUMN_LENGTH  # [m] underside of the crab
+# DH frame 0 in the crab's frame: z0 points straight down, x0 along world +x, y0 along world -y.
+R_WORLD_ARMBASE = np.diag([1.0, -1.0, -1.0])  # (3, 3)
+R_WORLD_ARMBASE.setflags(write=False)
+
+# --------------------------------------------------------------------------------------------
+# Masses [kg]: arm 5.7 kg (links, base column and gripper), gantry 406 kg (frame, girder, crab).
+# --------------------------------------------------------------------------------------------
+MASS_FRAME = 300.0
+MASS_GIRDER = 80.0
+MASS_CRAB = 26.0
+MASS_GANTRY = MASS_FRAME + MASS_GIRDER + MASS_CRAB  # 406
+ARM_LINK_MASSES = {  # sums to 5.7
+    "base_column": 0.9,
+    "link1": 0.9,
+    "link2": 1.3,
+    "link3": 0.8,
+    "link4": 0.7,
+    "link5": 0.4,
+    "link6": 0.2,
+    "gripper": 0.36,
+    "finger_left_link": 0.07,
+    "finger_right_link": 0.07,
+}
+MASS_ARM = sum(ARM_LINK_MASSES.values())
+
+# --------------------------------------------------------------------------------------------
+# Actuation (the report's URDF had zero limits; these are chosen and documented in README).
+# Position servos u = kp (q_ref - q) - kv qdot, clipped to +-FORCE_LIMIT. Velocity limits are what
+# the command interface (gantry_env.robot) enforces: q_ref moves at most VELOCITY_LIMIT * dt.
+# --------------------------------------------------------------------------------------------
+FORCE_LIMIT = np.array([2000.0, 1000.0, 60.0, 80.0, 60.0, 15.0, 15.0, 8.0])  # (8,) [N, N, N m ...]
+VELOCITY_LIMIT = np.array([1.0, 1.0, 2.0, 2.0, 2.0, 3.0, 3.0, 3.0])  # (8,) [m/s, m/s, rad/s ...]
+FINGER_RANGE = (0.0, 0.04)  # [m] each finger's travel from the centre line (opening 0 .. 80 mm)
+GRIPPER_FORCE_LIMIT = 30.0  # [N] squeeze
+GRIPPER_VELOCITY_LIMIT = 0.1  # [m/s] of each finger
+for _a in (FORCE_LIMIT, VELOCITY_LIMIT):
+    _a.setflags(write=False)
+
+# --------------------------------------------------------------------------------------------
+# Simulation
+# --------------------------------------------------------------------------------------------
+TIMESTEP = 0.002  # [s] physics step
+FRAME_SKIP = 20  # physics steps per control step -> 40 ms control period (25 Hz)
+CONTROL_DT = TIMESTEP * FRAME_SKIP  # [s]
+
+# Box of pick-and-place: a 45 mm cube of 100 g.
+OBJECT_HALF_SIZE = 0.0225  # [m]
+OBJECT_MASS = 0.1  # [kg]
+
+
+def assets_dir() -> Path:
+    """Directory holding the MJCF files: inside the package in a wheel, ``assets/`` in the repo."""
+    here = Path(__file__).resolve().parent
+    for candidate in (here / ASSETS_DIR_NAME, here.parent / ASSETS_DIR_NAME):
+        if (candidate / GANTRY_XML).is_file():
+            return candidate
+    from gantry_env.errors import GantryAssetError
+
+    raise GantryAssetError(
+        f"gantry-env's MJCF files ({GANTRY_XML}, {SCENE_XML}) were found neither in "
+        f"{here / ASSETS_DIR_NAME} (installed wheel) nor in {here.parent / ASSETS_DIR_NAME} (source tree)"
+    )
