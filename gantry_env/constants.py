@@ -122,8 +122,11 @@ for _a in (FORCE_LIMIT, VELOCITY_LIMIT):
 # --------------------------------------------------------------------------------------------
 # Simulation
 # --------------------------------------------------------------------------------------------
-TIMESTEP = 0.002  # [s] physics step
-FRAME_SKIP = 20  # physics steps per control step -> 40 ms control period (25 Hz)
+# 2.5 ms x 16 = 40 ms. Measured (benchmarks/throughput.py): mj_step of the pick-and-place scene costs
+# ~15 us whatever the timestep between 2 and 4 ms, so 16 substeps keep the env fast (>3x Fetch) while
+# the per-step Python work stays a small share of it; the servos and the grasp are stable at 2.5 ms.
+TIMESTEP = 0.0025  # [s] physics step
+FRAME_SKIP = 16  # physics steps per control step -> 40 ms control period (25 Hz)
 CONTROL_DT = TIMESTEP * FRAME_SKIP  # [s]
 
 # Box of pick-and-place: a 45 mm cube of 100 g.
