@@ -129,6 +129,15 @@ TIMESTEP = 0.0025  # [s] physics step
 FRAME_SKIP = 16  # physics steps per control step -> 40 ms control period (25 Hz)
 CONTROL_DT = TIMESTEP * FRAME_SKIP  # [s]
 
+# Where the tcp may be commanded in Cartesian ("ee") control [m], world frame: the floor under the
+# frame (the gantry travel plus the arm's reach) and, with the gripper pointing down, the heights the
+# arm reaches (from just above the floor to ~0.25 m, see gantry_env.workspace).
+TCP_WORKSPACE_LOW = np.array([-1.0, -0.66, 0.02])  # (3,) [m]
+TCP_WORKSPACE_HIGH = np.array([1.0, 0.66, 0.22])  # (3,) [m]
+MAX_EE_STEP = 0.04  # [m] largest tcp displacement per control step in "ee" control (1 m/s)
+for _a in (TCP_WORKSPACE_LOW, TCP_WORKSPACE_HIGH):
+    _a.setflags(write=False)
+
 # Box of pick-and-place: a 45 mm cube of 100 g.
 OBJECT_HALF_SIZE = 0.0225  # [m]
 OBJECT_MASS = 0.1  # [kg]

@@ -1,0 +1,229 @@
+"""The one env class: a :class:`GantryRobot` and a :class:`Task` joined on gymnasium's ``MujocoEnv``."""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Mapping
+from typing import Any
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
+
+from gantry_env import constants as C
+from gantry_env import kinematics
+from gantry_env.errors import GantryValueError
+from gantry_env.robot import CONTROL_TYPES, GantryRobot
+from gantry_env.sim import GantrySim
+from gantry_env.tasks import TASKS, Task
+
+ROBOT_OBS_SIZE = 23  # q 8, qd 8, tcp position 3, tcp velocity 3, gripper opening 1
+RENDER_MODES = ["human", "rgb_array", "depth_array"]
+
+
+class GantryEnv(MujocoEnv):
+    """An 8-DOF gantry robot (girder, crab, 6-DOF arm, gripper) on a shop floor; goal-conditioned.
+
+    ## Description
+    A girder rides two runway beams (``girder_x``, 1.9 m travel), a crab rides the girder
+    (``crab_y``, 1.2 m travel) and a 6-DOF arm with a parallel gripper hangs under the crab (the
+    robot of the ENPM662 "Gantry Robot" report, 7:1 scale). ``task="reach"``: bring the gripper's
+    centre point (``tcp``) to a target anywhere in the reachable volume over the whole floor.
+    ``task="pick_and_place"``: carry a 45 mm box from a random place on the floor to a goal at least
+    0.5 m away, on the floor or (half the episodes) in the air.
+
+    ## Action Space
+    ``Box(-1, 1, (4,), float32)`` for ``control_type="ee"``: tcp displacement (x, y, z) x 40 mm per
+    step, whole-gantry differential IK, gripper pointing down; last number the gripper (-1 closed,
+    +1 open). ``Box(-1, 1, (9,), float32)`` for ``"joints"``: displacement of each of the 8 joint targets
+    (x velocity limit x 40 ms), then the gripper. Out-of-range values are clipped; NaN/inf or a wrong
+    shape raise ``ValueError`` and leave the state untouched.
+
+    ## Observation Space
+    ``Dict(observation, achieved_goal, desired_goal)``. ``observation`` (float64): the 8 joint
+    positions [m, rad] and velocities, tcp position [m] and velocity [m/s] (analytic kinematics), the
+    gripper opening [m]; pick-and-place adds the box position, quaternion (w >= 0), linear and angular
+    velocity and its position relative to the tcp (39 numbers). ``achieved_goal``: tcp position (reach)
+    or box position (pick-and-place); ``desired_goal``: the target position [m].
+
+    ## Rewards
+    ``reward_type="sparse"``: 0 if the achieved goal is within ``distance_threshold`` of the goal, -1
+    otherwise. ``"dense"``: reach: ``-distance_weight * distance``; pick-and-place:
+    ``reach`` (-w * |box - tcp|), ``grasp`` (+w if the pads hold the box), ``lift`` (+w * lifted
+    fraction of 5 cm while held), ``carry`` (-w * |box - goal| while held), ``place`` (-w * |box - goal|);
+    each term is in ``info["reward_<term>"]`` and their sum is the reward. ``compute_reward`` is
+    vectorised over a leading batch dimension (HER).
+
+    ## Starting State
+    The ``home`` keyframe (gantry centred, arm bent, gripper down and open); goal (and box) drawn from
+    ``self.np_random`` only, or given with ``reset(options={"goal": xyz, "object": xyz})``.
+
+    ## Episode End
+    Never terminates (``compute_terminated`` is False, as in gymnasium-robotics); truncated by the
+    registered ``max_episode_steps`` (100 reach, 200 pick-and-place).
+
+    ## Arguments
+    ``task``, ``control_type`` ("ee" | "joints"), ``reward_type`` ("sparse" | "dense"),
+    ``distance_threshold`` [m] (0.05), one ``<term>_weight`` per dense term, ``render_mode``,
+    ``width``, ``height``, ``camera_name`` / ``camera_id``, ``default_camera_config``, ``frame_skip``
+    (16 x 2.5 ms = 40 ms), ``max_geom``, ``visual_options``.
+
+    ## Version History
+    - v0: initial release.
+    """
+
+    metadata = {"render_modes": RENDER_MODES, "render_fps": 25}
+
+    def __init__(
+        self,
+        task: str = "reach",
+        control_type: str = "ee",
+        reward_type: str = "sparse",
+        distance_threshold: float = 0.05,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 480,
+        camera_id: int | None = None,
+        camera_name: str | None = None,
+        default_camera_config: dict[str, Any] | None = None,
+        frame_skip: int = C.FRAME_SKIP,
+        max_geom: int = 1000,
+        visual_options: dict[int, bool] | None = None,
+        **task_kwargs: float,
+    ) -> None:
+        if task not in TASKS:
+            raise GantryValueError(f"task must be one of {sorted(TASKS)}; got {task!r}")
+        if control_type not in CONTROL_TYPES:
+            raise GantryValueError(f"control_type must be one of {CONTROL_TYPES}; got {control_type!r}")
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise GantryValueError(f"render_mode must be None or one of {RENDER_MODES}; got {render_mode!r}")
+        if not (isinstance(frame_skip, int | np.integer) and frame_skip >= 1):
+            raise GantryValueError(f"frame_skip must be a positive integer; got {frame_skip!r}")
+        task_cls = TASKS[task]
+        valid = [p for p in inspect.signature(task_cls.__init__).parameters if p.endswith("_weight")]
+        unknown = sorted(set(task_kwargs) - set(valid))
+        if unknown:
+            raise GantryValueError(f"unknown argument(s) {unknown} for task {task!r}; valid weight arguments: {valid}")
+        self.task: Task = task_cls(reward_type=reward_type, distance_threshold=distance_threshold, **task_kwargs)
+        if camera_id is None and camera_name is None:
+            camera_name = C.CAMERA_OVERVIEW
+        self.metadata = {"render_modes": RENDER_MODES, "render_fps": int(round(1.0 / (C.TIMESTEP * frame_skip)))}
+        n_obs = ROBOT_OBS_SIZE + self.task.obs_size
+        box = lambda n: spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)  # noqa: E731
+        observation_space = spaces.Dict(observation=box(n_obs), achieved_goal=box(3), desired_goal=box(3))
+        MujocoEnv.__init__(
+            self,
+            str(C.assets_dir() / self.task.scene_file),
+            frame_skip,
+            observation_space=observation_space,
+            render_mode=render_mode,
+            width=width,
+            height=height,
+            camera_id=camera_id,
+            camera_name=camera_name,
+            default_camera_config=default_camera_config,
+            max_geom=max_geom,
+            visual_options=visual_options,
+        )
+        self.sim = GantrySim(self.model, self.data)
+        self.robot = GantryRobot(self.sim, control_type)
+        self.task.bind(self.sim)
+        self.action_space = self.robot.action_space
+        self.control_type = control_type
+        self.reward_type = reward_type
+        self._n_obs = n_obs
+        self.robot.reset()
+        self.task.reset(np.random.default_rng(0), None)
+        mujoco.mj_forward(self.model, self.data)
+
+    # MujocoEnv calls this from __init__, before the robot exists; the robot sets the real space.
+    def _set_action_space(self) -> spaces.Box:
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
+        return self.action_space
+
+    # Skips MujocoEnv's mj_rnePostConstraint after every step: nothing here reads cacc/cfrc.
+    def _step_mujoco_simulation(self, ctrl: Any, n_frames: int) -> None:
+        mujoco.mj_step(self.model, self.data, nstep=n_frames)
+
+    # --- the Gymnasium API -----------------------------------------------------------------------
+    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.action_space.shape:
+            raise GantryValueError(
+                f"action must have shape {self.action_space.shape} for control_type={self.control_type!r}; "
+                f"got shape {a.shape}"
+            )
+        if not np.isfinite(a).all():
+            raise GantryValueError(f"action must be finite; got NaN or inf in {a.tolist()}")
+        a = np.clip(a, -1.0, 1.0)
+        self.robot.apply_action(a)
+        mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+        obs, info = self._observe()
+        reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
+        if self.reward_type == "dense":
+            for k, v in self.task.compute_terms(obs["achieved_goal"], obs["desired_goal"], info).items():
+                info[f"reward_{k}"] = float(v)
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, False, False, info
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        self._check_options(options)
+        super(MujocoEnv, self).reset(seed=seed)  # gymnasium.Env.reset: seeds self.np_random
+        mujoco.mj_resetData(self.model, self.data)
+        self.robot.reset()
+        self.task.reset(self.np_random, options)
+        mujoco.mj_forward(self.model, self.data)
+        obs, info = self._observe()
+        if self.render_mode == "human":
+            self.render()
+        return obs, info
+
+    def compute_reward(self, achieved_goal: Any, desired_goal: Any, info: Any) -> Any:
+        """Reward for (batches of) goals, as HER needs: (..., 3), (..., 3), info(s) -> (...)."""
+        r = self.task.compute_reward(np.asarray(achieved_goal), np.asarray(desired_goal), info)
+        return r
+
+    def compute_terminated(self, achieved_goal: Any, desired_goal: Any, info: Any) -> bool:
+        return False
+
+    def compute_truncated(self, achieved_goal: Any, desired_goal: Any, info: Any) -> bool:
+        return False
+
+    def reset_model(self) -> dict[str, np.ndarray]:  # MujocoEnv's hook; reset() does the work
+        return self._observe()[0]
+
+    # --- internals -----------------------------------------------------------------------------
+    def _check_options(self, options: Mapping[str, Any] | None) -> None:
+        if options is None:
+            return
+        if not isinstance(options, Mapping):
+            raise GantryValueError(f"options must be a dict; got {type(options).__name__}")
+        valid = self.task.option_keys
+        unknown = sorted(set(options) - set(valid))
+        if unknown:
+            raise GantryValueError(f"unknown reset option(s) {unknown}; valid: {list(valid)}")
+        self.task.check_options(options)
+
+    def _observe(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        sim = self.sim
+        q = sim.q.copy()
+        qd = sim.qd
+        T, J = kinematics.fk_and_jacobian(q)
+        p_tcp = T[:3, 3].copy()
+        v_tcp = J[:3] @ qd
+        opening = self.robot.gripper_opening()
+        o = np.empty(self._n_obs)
+        o[0:8] = q
+        o[8:16] = qd
+        o[16:19] = p_tcp
+        o[19:22] = v_tcp
+        o[22] = opening
+        o[23:] = self.task.observation(p_tcp, v_tcp)
+        achieved = self.task.achieved_goal(p_tcp)
+        desired = self.task.goal.copy()
+        info = self.task.step_info(p_tcp, achieved, opening)
+        info["distance"] = float(np.linalg.norm(achieved - desired))
+        info["is_success"] = float(info["distance"] < self.task.distance_threshold)
+        return {"observation": o, "achieved_goal": achieved, "desired_goal": desired}, info

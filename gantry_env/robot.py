@@ -1,0 +1,151 @@
+"""The robot: action spaces and the mapping from an action to the servos' targets.
+
+Two control types:
+
+- ``"ee"`` (4 numbers in [-1, 1]): a Cartesian displacement of the ``tcp`` (x, y, z in the world,
+  up to ``MAX_EE_STEP`` = 40 mm per 40 ms step) and the gripper. The displacement moves the tcp of
+  the *reference* configuration (the servos' targets); one step of whole-gantry differential IK
+  (:func:`gantry_env.ik.differential_ik_step`: weighted damped least squares on the 6-D error, the
+  gripper kept pointing down, the gantry axes preferred for horizontal motion and a null-space
+  posture term pulling the arm towards ``home``) turns it into the 8 joint targets, so gantry and arm
+  move together.
+- ``"joints"`` (9 numbers): displacements of the 8 joint targets, up to each axis's velocity limit
+  times the control period, and the gripper.
+
+The gripper number is absolute: -1 closes (fingers' target 0 mm), +1 opens (40 mm per finger); its
+target moves at most ``GRIPPER_VELOCITY_LIMIT`` x 40 ms per step. Every target is clipped to the
+joint ranges and rate-limited at ``VELOCITY_LIMIT`` (MuJoCo has no velocity limit of its own: the
+command interface is where the limit lives).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from gantry_env import constants as C
+from gantry_env import kinematics
+from gantry_env.errors import GantryValueError
+from gantry_env.mjcf import HOME_QPOS
+from gantry_env.sim import GantrySim
+
+FloatArray = NDArray[np.float64]
+
+CONTROL_TYPES = ("ee", "joints")
+
+# Differential IK weights: the arm's joints cost 5x the gantry's, so horizontal motion goes to the
+# gantry; orientation error [rad] counts like 0.1 m of position error.
+_JOINT_WEIGHT = np.array([1.0, 1.0, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2])  # (8,) inverse weights
+_ROT_GAIN = 0.1  # [m/rad]
+_DAMPING = 1e-4  # lambda^2 of the damped least squares
+_POSTURE_GAIN = 0.1  # share of the arm's distance to home removed per step, in the null space
+_ARM = slice(2, 8)
+
+
+def rotation_error(R: FloatArray, R_des: FloatArray) -> FloatArray:
+    """0.5 * sum_i r_i x rd_i: (3,) world-frame axis * sin(angle) taking R towards R_des [rad]."""
+    a, b = R, R_des
+    return 0.5 * np.array(
+        [
+            a[1, 0] * b[2, 0] - a[2, 0] * b[1, 0] + a[1, 1] * b[2, 1] - a[2, 1] * b[1, 1] + a[1, 2] * b[2, 2] - a[2, 2] * b[1, 2],
+            a[2, 0] * b[0, 0] - a[0, 0] * b[2, 0] + a[2, 1] * b[0, 1] - a[0, 1] * b[2, 1] + a[2, 2] * b[0, 2] - a[0, 2] * b[2, 2],
+            a[0, 0] * b[1, 0] - a[1, 0] * b[0, 0] + a[0, 1] * b[1, 1] - a[1, 1] * b[0, 1] + a[0, 2] * b[1, 2] - a[1, 2] * b[0, 2],
+        ]
+    )
+
+
+def differential_ik_step(
+    q: FloatArray,  # (8,) configuration the Jacobian was taken at
+    T: FloatArray,  # (4, 4) T_world_tcp at q
+    J: FloatArray,  # (6, 8) world Jacobian of tcp at q
+    p_des: FloatArray,  # (3,) [m] desired tcp position
+    R_des: FloatArray,  # (3, 3) desired tcp orientation
+    q_posture: FloatArray,  # (8,) posture the arm is pulled towards in the null space
+    q_low: FloatArray = C.Q_LOWER,  # type: ignore[assignment]
+    q_high: FloatArray = C.Q_UPPER,  # type: ignore[assignment]
+) -> FloatArray:
+    """One step of weighted damped-least-squares IK with a null-space posture term: dq (8,).
+
+    Solves ``J dq = [p_des - p; k_r * e_R]`` in the weighted least-squares sense (gantry axes cheap),
+    adds ``(I - J+ J) * k_p * (q_posture - q)`` on the arm, and re-solves with an axis frozen where it
+    sits at a joint limit and the step would push it further out.
+    """
+    e = np.empty(6)
+    e[:3] = p_des - T[:3, 3]
+    R = T[:3, :3]
+    # rotation error (world): 0.5 * sum_i r_i x rd_i, small-angle axis * angle
+    e[3:] = rotation_error(R, R_des)
+    e[3:] *= _ROT_GAIN
+    Jw = J.copy()
+    Jw[3:] *= _ROT_GAIN
+    w = _JOINT_WEIGHT.copy()
+    dq0 = np.zeros(8)
+    dq0[_ARM] = _POSTURE_GAIN * (q_posture[_ARM] - q[_ARM])
+    for _ in range(2):
+        JW = Jw * w  # (6, 8) = J W^-1
+        A = JW @ Jw.T
+        A.flat[::7] += _DAMPING
+        dq = JW.T @ np.linalg.solve(A, e - Jw @ dq0) + dq0
+        pushing_out = ((q <= q_low + 1e-9) & (dq < 0)) | ((q >= q_high - 1e-9) & (dq > 0))
+        if not pushing_out.any():
+            break
+        w[pushing_out] = 0.0
+        dq0[pushing_out] = 0.0
+    return dq
+
+
+class GantryRobot:
+    """Action space and action -> servo targets for one :class:`GantrySim`."""
+
+    def __init__(self, sim: GantrySim, control_type: str = "ee") -> None:
+        if control_type not in CONTROL_TYPES:
+            raise GantryValueError(f"control_type must be one of {CONTROL_TYPES}; got {control_type!r}")
+        self.sim = sim
+        self.control_type = control_type
+        n = 4 if control_type == "ee" else 9
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
+        self.q_home = np.array(HOME_QPOS)  # (8,)
+        T_home, _ = kinematics.fk_and_jacobian(self.q_home)
+        self.R_down = T_home[:3, :3].copy()  # (3, 3) gripper pointing down: the home orientation
+        self.dq_max = C.VELOCITY_LIMIT * C.CONTROL_DT  # (8,) [m, rad] per control step
+        self.q_low = np.asarray(C.Q_LOWER).copy()
+        self.q_high = np.asarray(C.Q_UPPER).copy()
+        self.finger_step = C.GRIPPER_VELOCITY_LIMIT * C.CONTROL_DT  # [m] per control step
+        self.finger_low, self.finger_high = C.FINGER_RANGE
+        self.ws_low = np.asarray(C.TCP_WORKSPACE_LOW)
+        self.ws_high = np.asarray(C.TCP_WORKSPACE_HIGH)
+        self._p_des = np.empty(3)
+
+    def reset(self) -> None:
+        """Robot to the ``home`` keyframe (qpos, qvel and ctrl)."""
+        self.sim.reset_home()
+
+    def apply_action(self, action: FloatArray) -> None:
+        """Set the servos' targets from a finite action already clipped to [-1, 1]."""
+        sim = self.sim
+        q_ref = sim.q_ref.copy()  # (8,)
+        if self.control_type == "ee":
+            T_ref, J_ref = kinematics.fk_and_jacobian(q_ref)
+            p_des = self._p_des
+            np.multiply(action[:3], C.MAX_EE_STEP, out=p_des)
+            p_des += T_ref[:3, 3]
+            np.clip(p_des, self.ws_low, self.ws_high, out=p_des)
+            dq = differential_ik_step(q_ref, T_ref, J_ref, p_des, self.R_down, self.q_home)
+        else:
+            dq = action[:8] * self.dq_max
+        # rate limit (keeping the direction of the step), then the joint ranges
+        scale = float(np.max(np.abs(dq) / self.dq_max))
+        if scale > 1.0:
+            dq /= scale
+        q_new = np.clip(q_ref + dq, self.q_low, self.q_high)
+        sim.set_q_ref(q_new)
+        f_target = self.finger_low + 0.5 * (float(action[-1]) + 1.0) * (self.finger_high - self.finger_low)
+        f_ref = sim.gripper_ref
+        f_ref += min(max(f_target - f_ref, -self.finger_step), self.finger_step)
+        sim.set_gripper_ref(f_ref)
+
+    def gripper_opening(self) -> float:
+        """Distance between the fingertip pads [m]."""
+        f = self.sim.finger_q
+        return float(f[0] + f[1])

@@ -1,0 +1,122 @@
+"""Named accessors over a MuJoCo model/data pair of the gantry scenes.
+
+Every index into ``qpos``/``qvel``/``ctrl``/``site_xpos`` the library uses is looked up here, once,
+by the names in :mod:`gantry_env.constants`; nothing else in the library indexes MuJoCo arrays by
+number.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from gantry_env import constants as C
+from gantry_env.errors import GantryModelError
+
+FloatArray = NDArray[np.float64]
+
+
+def _id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str) -> int:
+    i = mujoco.mj_name2id(model, obj, name)
+    if i < 0:
+        kind = mujoco.mju_type2Str(obj) if hasattr(mujoco, "mju_type2Str") else str(obj)
+        raise GantryModelError(f"the MuJoCo model has no {kind} named {name!r}")
+    return int(i)
+
+
+class GantrySim:
+    """Index tables and typed views for one model (robot joints, actuators, sites, optional box)."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self.model = model
+        self.data = data
+        J = mujoco.mjtObj.mjOBJ_JOINT
+        A = mujoco.mjtObj.mjOBJ_ACTUATOR
+        S = mujoco.mjtObj.mjOBJ_SITE
+        jids = [_id(model, J, n) for n in C.JOINTS]
+        self.qpos_adr = np.array([model.jnt_qposadr[j] for j in jids])  # (8,)
+        self.dof_adr = np.array([model.jnt_dofadr[j] for j in jids])  # (8,)
+        fids = [_id(model, J, n) for n in C.FINGER_JOINTS]
+        self.finger_qpos_adr = np.array([model.jnt_qposadr[j] for j in fids])  # (2,)
+        self.finger_dof_adr = np.array([model.jnt_dofadr[j] for j in fids])  # (2,)
+        self.act_ids = np.array([_id(model, A, n) for n in C.ACTUATORS])  # (8,)
+        self.gripper_act = _id(model, A, C.GRIPPER_ACTUATOR)
+        self.site_tcp = _id(model, S, C.SITE_TCP)
+        self.site_target = _id(model, S, C.SITE_TARGET)
+        # The 8 axis actuators and the gripper are contiguous in the generated model: use slices
+        # (views, no copies) when that holds, index arrays otherwise.
+        self._q_slice = _as_slice(self.qpos_adr)
+        self._v_slice = _as_slice(self.dof_adr)
+        self._u_slice = _as_slice(self.act_ids)
+        self.has_object = mujoco.mj_name2id(model, J, C.JOINT_OBJECT) >= 0
+        if self.has_object:
+            oj = _id(model, J, C.JOINT_OBJECT)
+            self.obj_qpos = slice(int(model.jnt_qposadr[oj]), int(model.jnt_qposadr[oj]) + 7)
+            self.obj_qvel = slice(int(model.jnt_dofadr[oj]), int(model.jnt_dofadr[oj]) + 6)
+            self.obj_body = _id(model, mujoco.mjtObj.mjOBJ_BODY, C.BODY_OBJECT)
+        self.ctrl_low = model.actuator_ctrlrange[self.act_ids, 0].copy()  # (8,)
+        self.ctrl_high = model.actuator_ctrlrange[self.act_ids, 1].copy()  # (8,)
+        self.key_home = _id(model, mujoco.mjtObj.mjOBJ_KEY, C.KEYFRAME_HOME)
+
+    # --- robot state -----------------------------------------------------------------------
+    @property
+    def q(self) -> FloatArray:  # (8,) [m, m, rad x 6]
+        return self.data.qpos[self._q_slice]
+
+    @property
+    def qd(self) -> FloatArray:  # (8,)
+        return self.data.qvel[self._v_slice]
+
+    @property
+    def q_ref(self) -> FloatArray:  # (8,) the position servos' targets (ctrl)
+        return self.data.ctrl[self._u_slice]
+
+    def set_q_ref(self, q_ref: FloatArray) -> None:
+        self.data.ctrl[self._u_slice] = q_ref
+
+    @property
+    def finger_q(self) -> FloatArray:  # (2,) [m] each finger's distance from the centre line
+        return self.data.qpos[self.finger_qpos_adr]
+
+    @property
+    def gripper_ref(self) -> float:
+        return float(self.data.ctrl[self.gripper_act])
+
+    def set_gripper_ref(self, value: float) -> None:
+        self.data.ctrl[self.gripper_act] = value
+
+    # --- object -------------------------------------------------------------------------------
+    @property
+    def object_qpos(self) -> FloatArray:  # (7,) position [m] + quaternion (w, x, y, z)
+        return self.data.qpos[self.obj_qpos]
+
+    @property
+    def object_qvel(self) -> FloatArray:  # (6,) linear [m/s] (world) + angular [rad/s]
+        return self.data.qvel[self.obj_qvel]
+
+    def set_object_pose(self, pos: FloatArray, quat: FloatArray = (1.0, 0.0, 0.0, 0.0)) -> None:  # type: ignore[assignment]
+        self.data.qpos[self.obj_qpos] = np.concatenate([pos, quat])
+        self.data.qvel[self.obj_qvel] = 0.0
+
+    # --- markers --------------------------------------------------------------------------------
+    def set_target_marker(self, pos: FloatArray) -> None:
+        self.model.site_pos[self.site_target] = pos
+
+    def reset_home(self) -> None:
+        """qpos, qvel, ctrl of the ``home`` keyframe (the object stays where the model puts it)."""
+        mujoco.mj_resetDataKeyframe(self.model, self.data, self.key_home)
+
+    def warnings(self) -> dict[str, int]:
+        """MuJoCo's warning counters that are non-zero, by name."""
+        out = {}
+        for i, w in enumerate(self.data.warning):
+            if w.number:
+                out[mujoco.mjtWarning(i).name] = int(w.number)
+        return out
+
+
+def _as_slice(idx: NDArray[np.int_]) -> slice | NDArray[np.int_]:
+    if len(idx) and np.all(np.diff(idx) == 1):
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return idx
