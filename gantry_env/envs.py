@@ -18,7 +18,19 @@ from gantry_env.robot import CONTROL_TYPES, GantryRobot
 from gantry_env.sim import GantrySim
 from gantry_env.tasks import TASKS, Task
 
-ROBOT_OBS_SIZE = 23  # q 8, qd 8, tcp position 3, tcp velocity 3, gripper opening 1
+# q 8, qd 8, tcp position 3, tcp velocity 3, gripper opening 1, then the servo targets (joint
+# targets 8, gripper target 1): the targets are part of the state (actions move them), so observing
+# them keeps the observation Markov.
+ROBOT_OBS_SIZE = 32
+OBS_SLICES = {
+    "q": slice(0, 8),
+    "qd": slice(8, 16),
+    "tcp_pos": slice(16, 19),
+    "tcp_vel": slice(19, 22),
+    "gripper_opening": slice(22, 23),
+    "q_ref": slice(23, 31),
+    "gripper_ref": slice(31, 32),
+}
 RENDER_MODES = ["human", "rgb_array", "depth_array"]
 
 
@@ -43,8 +55,10 @@ class GantryEnv(MujocoEnv):
     ## Observation Space
     ``Dict(observation, achieved_goal, desired_goal)``. ``observation`` (float64): the 8 joint
     positions [m, rad] and velocities, tcp position [m] and velocity [m/s] (analytic kinematics), the
-    gripper opening [m]; pick-and-place adds the box position, quaternion (w >= 0), linear and angular
-    velocity and its position relative to the tcp (39 numbers). ``achieved_goal``: tcp position (reach)
+    gripper opening [m], then the servo targets (8 joint targets and the gripper's, which the actions
+    move: observing them keeps the observation Markov), 32 numbers; pick-and-place adds the box
+    position, quaternion (w >= 0), linear and angular velocity and its position relative to the tcp
+    (48 numbers). ``gantry_env.envs.OBS_SLICES`` and ``PickAndPlace.OBS_SLICES`` name every slice. ``achieved_goal``: tcp position (reach)
     or box position (pick-and-place); ``desired_goal``: the target position [m].
 
     ## Rewards
@@ -220,7 +234,9 @@ class GantryEnv(MujocoEnv):
         o[16:19] = p_tcp
         o[19:22] = v_tcp
         o[22] = opening
-        o[23:] = self.task.observation(p_tcp, v_tcp)
+        o[23:31] = sim.q_ref
+        o[31] = sim.gripper_ref
+        o[32:] = self.task.observation(p_tcp, v_tcp)
         achieved = self.task.achieved_goal(p_tcp)
         desired = self.task.goal.copy()
         info = self.task.step_info(p_tcp, achieved, opening)

@@ -27,6 +27,14 @@ LIFT_HEIGHT = 0.05  # [m] lift that earns the full lift term
 class PickAndPlace(Task):
     scene_file = C.PICK_AND_PLACE_XML
     obs_size = 16  # box position 3, quaternion 4, linear velocity 3, angular velocity 3, box - tcp 3
+    #: slices of the task's part, relative to its start (the env's ROBOT_OBS_SIZE)
+    OBS_SLICES = {
+        "object_pos": slice(0, 3),
+        "object_quat": slice(3, 7),
+        "object_linvel": slice(7, 10),
+        "object_angvel": slice(10, 13),
+        "object_rel_tcp": slice(13, 16),
+    }
     reward_terms = ("reach", "grasp", "lift", "carry", "place")
 
     def __init__(
