@@ -1,0 +1,74 @@
+"""Rendered pictures of the gantry and of each task (PNG), for the README and `make demo`.
+
+``python -m train.pictures --out DIR``
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+
+import gantry_env  # noqa: E402,F401
+from gantry_env.scripted import make_scripted_policy  # noqa: E402
+
+
+def _save_png(img: np.ndarray, path: Path) -> Path:
+    import imageio.v3 as iio
+
+    tmp = path.with_name(path.stem + ".tmp.png")
+    iio.imwrite(tmp, img)
+    os.replace(tmp, path)
+    return path
+
+
+def closeup(env: gym.Env, width: int, height: int, distance: float = 0.6) -> np.ndarray:
+    """A free camera looking at the tcp of a gantry env (unwrapped)."""
+    import mujoco
+
+    cam = mujoco.MjvCamera()
+    cam.lookat[:] = env.data.site("tcp").xpos
+    cam.distance, cam.azimuth, cam.elevation = distance, 125.0, -18.0
+    with mujoco.Renderer(env.model, height, width) as r:
+        r.update_scene(env.data, cam)
+        return r.render()
+
+
+def render_pictures(out: Path, width: int = 800, height: int = 600) -> list[Path]:
+    """The whole gantry (overview camera), a close-up of the gripper, and a mid-episode frame per task."""
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    env = gym.make("GantryPickAndPlace-v0", render_mode="rgb_array", width=width, height=height)
+    obs, _ = env.reset(seed=3)
+    paths.append(_save_png(env.render(), out / "gantry.png"))
+    policy = make_scripted_policy(env)
+    for _ in range(30):
+        obs, *_ = env.step(policy(obs))
+    paths.append(_save_png(env.render(), out / "pick_and_place.png"))
+    paths.append(_save_png(closeup(env.unwrapped, width, height), out / "gripper.png"))
+    env.close()
+    reach = gym.make("GantryReach-v0", render_mode="rgb_array", width=width, height=height)
+    obs, _ = reach.reset(seed=1)
+    policy = make_scripted_policy(reach)
+    for _ in range(8):
+        obs, *_ = reach.step(policy(obs))
+    paths.append(_save_png(reach.render(), out / "reach.png"))
+    reach.close()
+    return paths
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--out", type=Path, default=Path("outputs/pictures"))
+    args = ap.parse_args(argv)
+    for p in render_pictures(args.out):
+        print(p)
+
+
+if __name__ == "__main__":
+    main()
