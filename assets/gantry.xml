@@ -9,26 +9,36 @@
       <default class="visual">
         <geom type="box" contype="0" conaffinity="0" group="2"/>
       </default>
+      <!-- Contact bits: 1 = the world (floor, box, the static frame), 2 = the robot's moving parts.
+           Moving parts touch the world, not one another (no self-collision). -->
       <default class="collision">
         <geom group="3" contype="2" conaffinity="1" condim="3" friction="1 0.005 0.0001" material="collision"/>
         <default class="pad">
-          <geom type="box" condim="4" friction="1.5 0.05 0.001" solref="0.004 1" priority="1"/>
+          <geom type="box" condim="4" friction="1.5 0.05 0.001" solref="0.01 1" priority="1"/>
+        </default>
+        <default class="collision_frame">
+          <geom contype="1" conaffinity="2"/>
         </default>
       </default>
-      <default class="axis_gantry">
-        <joint type="slide" damping="0" armature="0"/>
-        <position forcelimited="true"/>
+      <default class="axis_girder">
+        <joint type="slide" axis="1 0 0" armature="5" damping="100"/>
+        <position kp="105000" kv="6900"/>
+      </default>
+      <default class="axis_crab">
+        <joint type="slide" axis="0 1 0" armature="2" damping="40"/>
+        <position kp="54000" kv="2660"/>
       </default>
       <default class="axis_arm_large">
-        <joint type="hinge" axis="0 0 1" armature="0.05" damping="0.5"/>
-        <position kp="300" kv="12"/>
+        <joint type="hinge" axis="0 0 1" actuatorgravcomp="true" armature="0.1" damping="0.5"/>
+        <position kp="550" kv="19.5"/>
       </default>
       <default class="axis_arm_small">
-        <joint type="hinge" axis="0 0 1" armature="0.01" damping="0.1"/>
-        <position kp="60" kv="1.6"/>
+        <joint type="hinge" axis="0 0 1" actuatorgravcomp="true" armature="0.02" damping="0.1"/>
+        <position kp="80" kv="2.5"/>
       </default>
       <default class="axis_finger">
-        <joint type="slide" axis="0 1 0" range="0 0.04" armature="0.01" damping="2"/>
+        <joint type="slide" axis="0 1 0" range="0 0.04" actuatorgravcomp="true" armature="0.01" damping="2"/>
+        <position kp="2000" kv="36"/>
       </default>
       <site group="4" rgba="1 0 0 1" size="0.005"/>
     </default>
@@ -55,11 +65,15 @@
       <geom name="runway_ny" class="visual" size="1.07143 0.03 0.03" pos="0 -0.715 0.61286" material="yellow"/>
       <geom name="cross_px" class="visual" size="0.03 0.685 0.03" pos="1.04143 0 0.61286" material="yellow"/>
       <geom name="cross_nx" class="visual" size="0.03 0.685 0.03" pos="-1.04143 0 0.61286" material="yellow"/>
+      <geom name="post_px_py_collision" class="collision_frame" size="0.03 0.03 0.29143" pos="1.04143 0.715 0.29143"/>
+      <geom name="post_px_ny_collision" class="collision_frame" size="0.03 0.03 0.29143" pos="1.04143 -0.715 0.29143"/>
+      <geom name="post_nx_py_collision" class="collision_frame" size="0.03 0.03 0.29143" pos="-1.04143 0.715 0.29143"/>
+      <geom name="post_nx_ny_collision" class="collision_frame" size="0.03 0.03 0.29143" pos="-1.04143 -0.715 0.29143"/>
     </body>
 
     <body name="girder" childclass="gantry">
       <inertial pos="0 0 0.67286" mass="80" diaginertia="15 1 15"/>
-      <joint name="girder_x" class="axis_gantry" axis="1 0 0" range="-0.95 0.95"
+      <joint name="girder_x" class="axis_girder" range="-0.95 0.95"
              actuatorfrcrange="-2000 2000"/>
       <geom name="girder_beam" class="visual" size="0.04 0.745 0.03" pos="0 0 0.67286" material="orange"/>
       <geom name="end_truck_py" class="visual" size="0.08 0.03 0.015" pos="0 0.715 0.65786" material="dark"/>
@@ -67,7 +81,7 @@
 
       <body name="crab">
         <inertial pos="0 0 0.58393" mass="26" diaginertia="0.3 0.3 0.2"/>
-        <joint name="crab_y" class="axis_gantry" axis="0 1 0" range="-0.6 0.6"
+        <joint name="crab_y" class="axis_crab" range="-0.6 0.6"
                actuatorfrcrange="-1000 1000"/>
         <geom name="crab_top" class="visual" size="0.09 0.07 0.012" pos="0 0 0.71486" material="dark"/>
         <geom name="crab_hanger_px" class="visual" size="0.008 0.07 0.11893" pos="0.052 0 0.58393" material="dark"/>
@@ -121,13 +135,13 @@
 
                         <body name="finger_left_link" pos="0 0 0.042" gravcomp="1">
                           <inertial pos="0 0.01 0.0235" mass="0.07" diaginertia="2.8e-06 2.8e-06 2.8e-06"/>
-                          <joint name="finger_left" class="axis_finger" axis="0 1 0"/>
+                          <joint name="finger_left" class="axis_finger" axis="0 1 0" actuatorfrcrange="-30 30"/>
                           <geom name="finger_left_plate" class="visual" size="0.012 0.004 0.0235" pos="0 0.014 0.0235" material="arm"/>
                           <geom name="finger_left_pad" class="pad" size="0.012 0.005 0.012" pos="0 0.005 0.035" material="pad"/>
                         </body>
                         <body name="finger_right_link" pos="0 0 0.042" gravcomp="1">
                           <inertial pos="0 -0.01 0.0235" mass="0.07" diaginertia="2.8e-06 2.8e-06 2.8e-06"/>
-                          <joint name="finger_right" class="axis_finger" axis="0 -1 0"/>
+                          <joint name="finger_right" class="axis_finger" axis="0 -1 0" actuatorfrcrange="-30 30"/>
                           <geom name="finger_right_plate" class="visual" size="0.012 0.004 0.0235" pos="0 -0.014 0.0235" material="arm"/>
                           <geom name="finger_right_pad" class="pad" size="0.012 0.005 0.012" pos="0 -0.005 0.035" material="pad"/>
                         </body>
@@ -159,15 +173,15 @@
   </equality>
 
   <actuator>
-    <position name="girder_x" class="axis_gantry" joint="girder_x" kp="20000" kv="3000" ctrlrange="-0.95 0.95" forcerange="-2000 2000"/>
-    <position name="crab_y" class="axis_gantry" joint="crab_y" kp="10000" kv="1150" ctrlrange="-0.6 0.6" forcerange="-1000 1000"/>
+    <position name="girder_x" class="axis_girder" joint="girder_x" ctrlrange="-0.95 0.95" forcerange="-2000 2000"/>
+    <position name="crab_y" class="axis_crab" joint="crab_y" ctrlrange="-0.6 0.6" forcerange="-1000 1000"/>
     <position name="joint1" class="axis_arm_large" joint="joint1" ctrlrange="-3.141592654 3.141592654" forcerange="-60 60"/>
     <position name="joint2" class="axis_arm_large" joint="joint2" ctrlrange="-1.570796327 1.570796327" forcerange="-80 80"/>
     <position name="joint3" class="axis_arm_large" joint="joint3" ctrlrange="-1.570796327 1.570796327" forcerange="-60 60"/>
     <position name="joint4" class="axis_arm_small" joint="joint4" ctrlrange="-3.141592654 3.141592654" forcerange="-15 15"/>
     <position name="joint5" class="axis_arm_small" joint="joint5" ctrlrange="-1.570796327 1.570796327" forcerange="-15 15"/>
     <position name="joint6" class="axis_arm_small" joint="joint6" ctrlrange="-3.141592654 3.141592654" forcerange="-8 8"/>
-    <position name="gripper" tendon="gripper_tendon" kp="2000" kv="40" ctrlrange="0 0.04" forcerange="-30 30"/>
+    <position name="gripper" class="axis_finger" tendon="gripper_tendon" ctrlrange="0 0.04" forcerange="-30 30"/>
   </actuator>
 
   <keyframe>

@@ -9,10 +9,12 @@ so that its hinge (local z) reads the report's joint variable theta'_i, 0 at the
 next body is placed by Tz(d_i) Tx(a_i) Rx(alpha_i) Rz(offset_{i+1}).
 """
 
+# ruff: noqa: E501  (the XML templates below keep one element per line)
 from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -20,6 +22,49 @@ from gantry_env import constants as C
 
 HOME_QPOS = (0.0, 0.0, 0.0, 0.9, 0.1, np.pi / 2, -1.0, 0.0)  # (8,) gripper down, tcp 0.12 m up
 HOME_FINGER = 0.035  # [m] open
+
+
+class Servo(NamedTuple):
+    """One axis kind's position servo: u = kp (ctrl - q) - kv qdot, clipped to the force limit.
+
+    ``armature`` is the drive's reflected rotor inertia, ``damping`` its viscous friction: both are
+    physical (joint) numbers; ``kp``/``kv`` are the servo's gains (actuator). Chosen for a critically
+    damped loop (zeta ~ 1 with armature + damping) at the home pose, natural frequency ``wn``:
+    kp = wn^2 I, kv = 2 zeta wn I - damping, I the axis's inertia at home (armature included).
+    """
+
+    kp: float  # [N/m] or [N m/rad]
+    kv: float  # [N s/m] or [N m s/rad]
+    armature: float  # [kg] or [kg m^2]
+    damping: float  # [N s/m] or [N m s/rad]
+
+
+# Axis kind -> servo. Inertias at home (armature included), wn, zeta: see README / tests/test_model.py.
+SERVOS: dict[str, Servo] = {
+    # girder_x moves girder + crab + arm = 111.7 kg (+5 kg rotor): wn 30 rad/s.
+    "axis_girder": Servo(kp=105_000.0, kv=6_900.0, armature=5.0, damping=100.0),
+    # crab_y moves crab + arm = 31.7 kg (+2 kg rotor): wn 40 rad/s.
+    "axis_crab": Servo(kp=54_000.0, kv=2_660.0, armature=2.0, damping=40.0),
+    # joints 1-3: 0.13 .. 0.21 kg m^2 at home with 0.1 kg m^2 armature: wn ~ 55 rad/s.
+    "axis_arm_large": Servo(kp=550.0, kv=19.5, armature=0.1, damping=0.5),
+    # joints 4-6: ~0.022 kg m^2 at home with 0.02 kg m^2 armature: wn ~ 60 rad/s.
+    "axis_arm_small": Servo(kp=80.0, kv=2.5, armature=0.02, damping=0.1),
+    # gripper tendon (mean finger travel), both fingers 0.16 kg: wn ~ 110 rad/s.
+    "axis_finger": Servo(kp=2_000.0, kv=36.0, armature=0.01, damping=2.0),
+}
+ARM_JOINT_CLASS = ("axis_arm_large",) * 3 + ("axis_arm_small",) * 3  # class of joint1..joint6
+AXIS_CLASS = ("axis_girder", "axis_crab") + ARM_JOINT_CLASS  # class of each of the 8 axes (JOINTS)
+
+
+def servo_lag_time() -> np.ndarray:
+    """(8,) [s] ramp lag of each axis's servo per unit speed: (kv + damping) / kp.
+
+    MuJoCo's position servo damps the joint's velocity, not the error's, so a target moving at v
+    is followed ``v * servo_lag_time()`` behind. A command interface that also knows the target's
+    velocity v removes the lag with ``ctrl = q_ref + servo_lag_time() * v`` (then the servo is the
+    PD law kp (q_ref - q) + (kv + damping) (v - qdot)).
+    """
+    return np.array([(SERVOS[c].kv + SERVOS[c].damping) / SERVOS[c].kp for c in AXIS_CLASS])
 
 
 def _f(x: float) -> str:
@@ -75,6 +120,30 @@ def _lookat_xyaxes(pos, target) -> str:  # noqa: ANN001
     return _v(np.r_[x, y].round(6))
 
 
+PAD_FRICTION = (1.5, 0.05, 0.001)  # sliding, torsional, rolling
+PAD_SOLREF = (0.01, 1.0)  # [s] contact time constant (>= 2 timesteps), damping ratio
+
+
+def _axis_defaults() -> str:
+    """One default class per axis kind: the joint's physics and the servo's gains."""
+    joint_extra = {
+        "axis_girder": 'type="slide" axis="1 0 0"',
+        "axis_crab": 'type="slide" axis="0 1 0"',
+        "axis_arm_large": 'type="hinge" axis="0 0 1" actuatorgravcomp="true"',
+        "axis_arm_small": 'type="hinge" axis="0 0 1" actuatorgravcomp="true"',
+        "axis_finger": f'type="slide" axis="0 1 0" range="{_v(C.FINGER_RANGE)}" actuatorgravcomp="true"',
+    }
+    out = []
+    for cls, sv in SERVOS.items():
+        out.append(
+            f'      <default class="{cls}">\n'
+            f'        <joint {joint_extra[cls]} armature="{_f(sv.armature)}" damping="{_f(sv.damping)}"/>\n'
+            f'        <position kp="{_f(sv.kp)}" kv="{_f(sv.kv)}"/>\n'
+            f"      </default>"
+        )
+    return "\n".join(out)
+
+
 def gantry_xml() -> str:
     """The robot alone: static frame, girder, crab, 6-DOF arm and gripper."""
     L, W, H = C.RUNWAY_LENGTH, C.GIRDER_LENGTH, C.FRAME_HEIGHT
@@ -82,10 +151,9 @@ def gantry_xml() -> str:
     px, py = L / 2 - p, W / 2
     post_h = (H - C.BEAM_SIZE) / 2
     gw, gh = C.GIRDER_SECTION[0] / 2, C.GIRDER_SECTION[1] / 2
-    kp_g = (20000, 10000)
-    kv_g = (3000, 1150)
+    axis_defaults = _axis_defaults()
     m = C.ARM_LINK_MASSES
-    fl, vl = C.FORCE_LIMIT, C.VELOCITY_LIMIT
+    fl = C.FORCE_LIMIT
     lo, hi = C.Q_LOWER, C.Q_UPPER
     crab_top = H + C.GIRDER_SECTION[1]  # rides on top of the girder
     cb = C.CRAB_BOTTOM_HEIGHT
@@ -125,27 +193,18 @@ def gantry_xml() -> str:
       <default class="visual">
         <geom type="box" contype="0" conaffinity="0" group="2"/>
       </default>
+      <!-- Contact bits: 1 = the world (floor, box, the static frame), 2 = the robot's moving parts.
+           Moving parts touch the world, not one another (no self-collision). -->
       <default class="collision">
         <geom group="3" contype="2" conaffinity="1" condim="3" friction="1 0.005 0.0001" material="collision"/>
         <default class="pad">
-          <geom type="box" condim="4" friction="1.5 0.05 0.001" solref="0.004 1" priority="1"/>
+          <geom type="box" condim="4" friction="{_v(PAD_FRICTION)}" solref="{_v(PAD_SOLREF)}" priority="1"/>
+        </default>
+        <default class="collision_frame">
+          <geom contype="1" conaffinity="2"/>
         </default>
       </default>
-      <default class="axis_gantry">
-        <joint type="slide" damping="0" armature="0"/>
-        <position forcelimited="true"/>
-      </default>
-      <default class="axis_arm_large">
-        <joint type="hinge" axis="0 0 1" armature="0.05" damping="0.5"/>
-        <position kp="300" kv="12"/>
-      </default>
-      <default class="axis_arm_small">
-        <joint type="hinge" axis="0 0 1" armature="0.01" damping="0.1"/>
-        <position kp="60" kv="1.6"/>
-      </default>
-      <default class="axis_finger">
-        <joint type="slide" axis="0 1 0" range="{_v(C.FINGER_RANGE)}" armature="0.01" damping="2"/>
-      </default>
+{axis_defaults}
       <site group="4" rgba="1 0 0 1" size="0.005"/>
     </default>
   </default>
@@ -171,11 +230,15 @@ def gantry_xml() -> str:
       <geom name="runway_ny" class="visual" size="{_v((L / 2, b, b))}" pos="{_v((0, -py, H - b))}" material="yellow"/>
       <geom name="cross_px" class="visual" size="{_v((b, py - b, b))}" pos="{_v((px, 0, H - b))}" material="yellow"/>
       <geom name="cross_nx" class="visual" size="{_v((b, py - b, b))}" pos="{_v((-px, 0, H - b))}" material="yellow"/>
+      <geom name="post_px_py_collision" class="collision_frame" size="{_v((p, p, post_h))}" pos="{_v((px, py, post_h))}"/>
+      <geom name="post_px_ny_collision" class="collision_frame" size="{_v((p, p, post_h))}" pos="{_v((px, -py, post_h))}"/>
+      <geom name="post_nx_py_collision" class="collision_frame" size="{_v((p, p, post_h))}" pos="{_v((-px, py, post_h))}"/>
+      <geom name="post_nx_ny_collision" class="collision_frame" size="{_v((p, p, post_h))}" pos="{_v((-px, -py, post_h))}"/>
     </body>
 
     <body name="{C.BODY_GIRDER}" childclass="gantry">
       <inertial pos="0 0 {_f(H + gh)}" mass="{_f(C.MASS_GIRDER)}" diaginertia="15 1 15"/>
-      <joint name="girder_x" class="axis_gantry" axis="1 0 0" range="{_f(lo[0])} {_f(hi[0])}"
+      <joint name="girder_x" class="axis_girder" range="{_f(lo[0])} {_f(hi[0])}"
              actuatorfrcrange="{_f(-fl[0])} {_f(fl[0])}"/>
       <geom name="girder_beam" class="visual" size="{_v((gw, py + b, gh))}" pos="{_v((0, 0, H + gh))}" material="orange"/>
       <geom name="end_truck_py" class="visual" size="{_v((2 * gw, b, gh / 2))}" pos="{_v((0, py, H + gh / 2))}" material="dark"/>
@@ -183,7 +246,7 @@ def gantry_xml() -> str:
 
       <body name="{C.BODY_CRAB}">
         <inertial pos="0 0 {_f((crab_top + cb) / 2)}" mass="{_f(C.MASS_CRAB)}" diaginertia="0.3 0.3 0.2"/>
-        <joint name="crab_y" class="axis_gantry" axis="0 1 0" range="{_f(lo[1])} {_f(hi[1])}"
+        <joint name="crab_y" class="axis_crab" range="{_f(lo[1])} {_f(hi[1])}"
                actuatorfrcrange="{_f(-fl[1])} {_f(fl[1])}"/>
         <geom name="crab_top" class="visual" size="0.09 0.07 0.012" pos="{_v((0, 0, crab_top + 0.012))}" material="dark"/>
         <geom name="crab_hanger_px" class="visual" size="0.008 0.07 {_f((crab_top - cb) / 2)}" pos="{_v((gw + 0.012, 0, (crab_top + cb) / 2))}" material="dark"/>
@@ -197,35 +260,35 @@ def gantry_xml() -> str:
 
           <body name="link1" pos="0 0 {_f(-col)}" quat="0 1 0 0" gravcomp="1">
             {inertial("link1", (0, 0, C.DH_D[0] / 2), 0.04)}
-            {arm_joint(0, "axis_arm_large")}
+            {arm_joint(0, ARM_JOINT_CLASS[0])}
             <geom name="link1_housing" class="visual" type="cylinder" size="0.035 {_f(C.DH_D[0] / 2)}" pos="0 0 {_f(C.DH_D[0] / 2)}" material="arm"/>
 
             {body_open(1)}
               {inertial("link2", (a2 / 2, 0, C.DH_D[1]), 0.05)}
-              {arm_joint(1, "axis_arm_large")}
+              {arm_joint(1, ARM_JOINT_CLASS[1])}
               <geom name="link2_shoulder" class="visual" type="cylinder" size="0.032 {_f(C.DH_D[1] / 2 + 0.01)}" pos="0 0 {_f(C.DH_D[1] / 2)}" material="dark"/>
               <geom name="link2_upper_arm" class="visual" type="capsule" size="0.022" fromto="0 0 {_f(C.DH_D[1])} {_f(a2)} 0 {_f(C.DH_D[1])}" material="arm"/>
               <geom name="link2_collision" class="collision" type="capsule" size="0.022" fromto="0 0 {_f(C.DH_D[1])} {_f(a2)} 0 {_f(C.DH_D[1])}"/>
 
               {body_open(2)}
                 {inertial("link3", (0, 0, C.DH_D[2] / 2), 0.03)}
-                {arm_joint(2, "axis_arm_large")}
+                {arm_joint(2, ARM_JOINT_CLASS[2])}
                 <geom name="link3_elbow" class="visual" type="cylinder" size="0.028 0.022" pos="0 0 {_f(C.DH_D[2] / 2)}" material="dark"/>
 
                 {body_open(3)}
                   {inertial("link4", (0, 0, d4 / 2), 0.04)}
-                  {arm_joint(3, "axis_arm_small")}
+                  {arm_joint(3, ARM_JOINT_CLASS[3])}
                   <geom name="link4_forearm" class="visual" type="capsule" size="0.018" fromto="0 0 0.01 0 0 {_f(d4 - 0.025)}" material="arm"/>
                   <geom name="link4_collision" class="collision" type="capsule" size="0.018" fromto="0 0 0.01 0 0 {_f(d4 - 0.025)}"/>
 
                   {body_open(4)}
                     {inertial("link5", (0, 0, 0), 0.02)}
-                    {arm_joint(4, "axis_arm_small")}
+                    {arm_joint(4, ARM_JOINT_CLASS[4])}
                     <geom name="link5_wrist" class="visual" type="cylinder" size="0.02 0.02" material="dark"/>
 
                     <body name="link6" pos="{_v(off[4][0])}" quat="{_v(off[4][1])}" gravcomp="1">
                       {inertial("link6", (0, 0, 0.005), 0.02)}
-                      {arm_joint(5, "axis_arm_small")}
+                      {arm_joint(5, ARM_JOINT_CLASS[5])}
                       <site name="{C.SITE_WRIST}"/>
                       <geom name="link6_flange" class="visual" type="cylinder" size="0.02 0.008" pos="0 0 0.01" material="arm"/>
 
@@ -237,13 +300,13 @@ def gantry_xml() -> str:
 
                         <body name="finger_left_link" pos="0 0 {_f(fz - 0.018)}" gravcomp="1">
                           {inertial("finger_left_link", (0, 0.01, finger_len), 0.01)}
-                          <joint name="finger_left" class="axis_finger" axis="0 1 0"/>
+                          <joint name="finger_left" class="axis_finger" axis="0 1 0" actuatorfrcrange="{_f(-C.GRIPPER_FORCE_LIMIT)} {_f(C.GRIPPER_FORCE_LIMIT)}"/>
                           <geom name="finger_left_plate" class="visual" size="0.012 0.004 {_f(finger_len)}" pos="0 {_f(2 * pad[1] + 0.004)} {_f(finger_len)}" material="arm"/>
                           <geom name="finger_left_pad" class="pad" size="{_v(pad)}" pos="0 {_f(pad[1])} {_f(t - fz)}" material="pad"/>
                         </body>
                         <body name="finger_right_link" pos="0 0 {_f(fz - 0.018)}" gravcomp="1">
                           {inertial("finger_right_link", (0, -0.01, finger_len), 0.01)}
-                          <joint name="finger_right" class="axis_finger" axis="0 -1 0"/>
+                          <joint name="finger_right" class="axis_finger" axis="0 -1 0" actuatorfrcrange="{_f(-C.GRIPPER_FORCE_LIMIT)} {_f(C.GRIPPER_FORCE_LIMIT)}"/>
                           <geom name="finger_right_plate" class="visual" size="0.012 0.004 {_f(finger_len)}" pos="0 {_f(-2 * pad[1] - 0.004)} {_f(finger_len)}" material="arm"/>
                           <geom name="finger_right_pad" class="pad" size="{_v(pad)}" pos="0 {_f(-pad[1])} {_f(t - fz)}" material="pad"/>
                         </body>
@@ -275,16 +338,16 @@ def gantry_xml() -> str:
   </equality>
 
   <actuator>
-    <position name="girder_x" class="axis_gantry" joint="girder_x" kp="{kp_g[0]}" kv="{kv_g[0]}" ctrlrange="{_f(lo[0])} {_f(hi[0])}" forcerange="{_f(-fl[0])} {_f(fl[0])}"/>
-    <position name="crab_y" class="axis_gantry" joint="crab_y" kp="{kp_g[1]}" kv="{kv_g[1]}" ctrlrange="{_f(lo[1])} {_f(hi[1])}" forcerange="{_f(-fl[1])} {_f(fl[1])}"/>
+    <position name="girder_x" class="axis_girder" joint="girder_x" ctrlrange="{_f(lo[0])} {_f(hi[0])}" forcerange="{_f(-fl[0])} {_f(fl[0])}"/>
+    <position name="crab_y" class="axis_crab" joint="crab_y" ctrlrange="{_f(lo[1])} {_f(hi[1])}" forcerange="{_f(-fl[1])} {_f(fl[1])}"/>
 """
     for i, n in enumerate(C.ARM_JOINTS):
-        cls = "axis_arm_large" if i < 3 else "axis_arm_small"
+        cls = ARM_JOINT_CLASS[i]
         xml += (
             f'    <position name="{n}" class="{cls}" joint="{n}" ctrlrange="{_f(lo[2 + i])} {_f(hi[2 + i])}" '
             f'forcerange="{_f(-fl[2 + i])} {_f(fl[2 + i])}"/>\n'
         )
-    xml += f"""    <position name="{C.GRIPPER_ACTUATOR}" tendon="gripper_tendon" kp="2000" kv="40" ctrlrange="{_v(C.FINGER_RANGE)}" forcerange="{_f(-C.GRIPPER_FORCE_LIMIT)} {_f(C.GRIPPER_FORCE_LIMIT)}"/>
+    xml += f"""    <position name="{C.GRIPPER_ACTUATOR}" class="axis_finger" tendon="gripper_tendon" ctrlrange="{_v(C.FINGER_RANGE)}" forcerange="{_f(-C.GRIPPER_FORCE_LIMIT)} {_f(C.GRIPPER_FORCE_LIMIT)}"/>
   </actuator>
 
   <keyframe>
