@@ -1,0 +1,989 @@
+"""Inverse kinematics of the gantry: the report's Jacobian method, damped least squares, closed form.
+
+Units: metres [m] and radians [rad]. Frames as in :mod:`gantry_env.kinematics` (frame 0 = DH frame 0
+under the crab, z0 pointing down; frame 6 = the wrist centre; ``tcp`` = frame 6 moved
+``TOOL_LENGTH`` along z6; world z up).
+
+What is here
+------------
+- :func:`arm_ik` -- the 6-DOF arm alone (frame 6 in frame 0), two methods:
+
+  * ``method="report"``: the report's method, ``q <- q + J^-1 dx`` with the *plain* inverse, along a
+    straight path from the start pose to the target (``path_steps`` points, one closed-loop step
+    each), then Newton steps at the target. No damping, no joint limits while iterating (the report
+    had none); the result counts as converged only if it is within the joint ranges. For a position
+    target (3,) the plain inverse is that of the 3x3 block of joints 1-3: frame 6's origin is on the
+    axes of joints 4, 5 and 6, so their linear-velocity columns are exactly zero and ``J_v = [A 0]``.
+    For a pose target (4, 4) it is the full 6x6 ``J``, which is singular wherever ``theta5 = 0``
+    (joints 4 and 6 aligned) -- the report's own start pose is such a point.
+  * ``method="dls"`` (default): damped least squares (Levenberg-Marquardt damping
+    ``lambda^2 = lambda0^2 + |e|^2``, step capped, joints clamped to their ranges with saturated joints
+    dropped from the step), stable at singularities. With ``init="analytic"`` (default) it starts
+    from the closed-form solution nearest ``q0`` (below) and only polishes; with ``init="q0"`` it is a
+    pure Jacobian solver iterating from ``q0``.
+
+- Closed form of the arm (:func:`arm_ik_analytic`): the arm has a spherical wrist, and the DH table
+  reduces to ``R06 = Rz(q1) Ry(q2+q3) Rz(q4+pi/2) Ry(-q5) Rz(q6)`` and
+  ``o6 = Rz(q1) (px, d2+d3, 0) + (0, 0, d1 + h)`` with ``px = a2 sin q2 + d4 sin(q2+q3)``,
+  ``h = a2 cos q2 + d4 cos(q2+q3)``. Joints 1-3 follow from the wrist centre (an offset planar 2R
+  arm: 2 x 2 branches), joints 4-6 from ZYZ Euler angles of ``(R03)^T R06`` (2 branches); only
+  branches inside the joint ranges are returned. ``theta5`` within +-90 deg means the forearm axis z3
+  must not point away from the tool axis z6 (``cos q5 = z3 . z6 >= 0``).
+
+- :func:`gantry_ik` -- all 8 joints, target = world pose (4, 4) or position (3,) of ``tcp``.
+  Redundancy (8 joints, 6 constraints) is resolved by a posture cost: the gantry axes carry the long
+  moves and the arm stays as close as it can to ``q0`` and, with weight ``posture_weight``, to home.
+  Method: a vectorised closed-form search. Candidate shoulder/elbow configurations (joint 1 on a
+  grid plus the values of ``q0``, home and the tool's heading; joint 3, or the forearm angle
+  ``q2+q3``, on a grid plus ``q0``'s and home's; joint 2 then solved for the wrist height, which the
+  gantry cannot change) are checked for joint ranges, the wrist condition ``z3 . z6 >= 0`` and the
+  gantry's travel (the gantry takes the rest of the horizontal offset). Where a preferred candidate
+  would drive the gantry past its travel, the gantry is clamped to its range and the arm solved in
+  closed form for what is left (the arm then reaches out). The cheapest valid candidate gets its
+  wrist in closed form, and the result is checked with :func:`gantry_env.kinematics.fk` and polished
+  by weighted DLS (8 DOF) when needed. Fallbacks: DLS from ``q0`` with a null-space posture term,
+  then DLS from seeded random in-range restarts.
+
+- :func:`gantry_ik_step` -- one (or a few) weighted-DLS iterations for a Cartesian controller: the
+  gantry axes are cheap in the joint metric (they carry the long moves), a null-space term pulls the
+  arm towards home, the Cartesian error is capped per iteration and the result is clipped to the
+  ranges. About 0.1 ms per iteration.
+
+Every solver checks its final answer with :mod:`gantry_env.kinematics` (``arm_fk`` / ``fk``):
+``IKResult.converged`` is true only if the position error is at most ``tol_pos``, the rotation error
+at most ``tol_rot`` and ``q`` is within the joint ranges.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from gantry_env import kinematics as K
+from gantry_env.constants import (
+    ARM_BASE_HEIGHT,
+    ARM_LOWER,
+    ARM_UPPER,
+    DH_A,
+    DH_D,
+    Q_LOWER,
+    Q_UPPER,
+    TOOL_LENGTH,
+)
+from gantry_env.errors import GantryValueError
+from gantry_env.mjcf import HOME_QPOS
+
+FloatArray = NDArray[np.float64]
+
+__all__ = [
+    "IKResult",
+    "Q_HOME",
+    "R_WORLD_TCP_DOWN",
+    "arm_ik",
+    "arm_ik_analytic",
+    "arm_ik_track",
+    "gantry_ik",
+    "gantry_ik_step",
+    "rotation_error",
+]
+
+# ----------------------------------------------------------------------------------------------
+# Constants
+# ----------------------------------------------------------------------------------------------
+Q_HOME: FloatArray = np.array(HOME_QPOS, dtype=np.float64)  # (8,) home pose [m, m, rad x 6]
+Q_HOME.setflags(write=False)
+# World orientation of the tcp at home: gripper pointing straight down (z_tcp = -z_world), exact.
+R_WORLD_TCP_DOWN: FloatArray = np.diag([-1.0, 1.0, -1.0])  # (3, 3)
+R_WORLD_TCP_DOWN.setflags(write=False)
+
+# The arm's DH numbers the closed form uses (the rest of the table is zero: spherical wrist).
+_D1 = float(DH_D[0])  # [m] frame 0 -> shoulder along z0
+_DY = float(DH_D[1] + DH_D[2])  # [m] constant offset of the wrist from joint 1's axis (11.5 mm)
+_A2 = float(DH_A[1])  # [m] upper arm
+_D4 = float(DH_D[3])  # [m] forearm (elbow -> wrist centre)
+_HALF_PI = 0.5 * math.pi
+_TWO_PI = 2.0 * math.pi
+_ARM_LO = np.asarray(ARM_LOWER, dtype=np.float64)  # (6,)
+_ARM_HI = np.asarray(ARM_UPPER, dtype=np.float64)  # (6,)
+_Q_LO = np.asarray(Q_LOWER, dtype=np.float64)  # (8,)
+_Q_HI = np.asarray(Q_UPPER, dtype=np.float64)  # (8,)
+_ARM_LO_T = tuple(float(v) for v in _ARM_LO)
+_ARM_HI_T = tuple(float(v) for v in _ARM_HI)
+_RANGE_TOL = 1e-10  # [rad] a closed-form branch this far past a limit is clipped, not dropped
+_W_ROT = 0.1  # [m/rad] rotation rows of the task are scaled by this (a 0.1 m lever)
+_LAMBDA0 = 1e-3  # [m] base damping of DLS (weighted task units)
+_MAX_DQ = 0.4  # [rad] or [m] largest joint step of one DLS iteration
+_FLIP = np.array([1.0, -1.0, -1.0])  # R_WORLD_ARMBASE = diag(_FLIP)
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Outcome of an IK solve.
+
+    Attributes:
+        q: joint values, (6,) for :func:`arm_ik`, (8,) for :func:`gantry_ik` [m, rad]; always within
+            the joint ranges for ``method="dls"`` and :func:`gantry_ik`.
+        converged: True only if the final errors, recomputed with the forward kinematics, are within
+            the tolerances and ``q`` is within the joint ranges.
+        pos_error: distance between reached and target position [m].
+        rot_error: angle of the rotation from reached to target orientation [rad]; 0.0 for a
+            position-only target (orientation free).
+        iterations: Jacobian iterations used (0 when the closed-form seed was already within
+            tolerance).
+    """
+
+    q: FloatArray
+    converged: bool
+    pos_error: float
+    rot_error: float
+    iterations: int
+
+
+# ----------------------------------------------------------------------------------------------
+# Input checks
+# ----------------------------------------------------------------------------------------------
+def _as_vector(x: ArrayLike, n: int, name: str, what: str) -> FloatArray:
+    try:
+        arr = np.array(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise GantryValueError(f"{name} must be a sequence of {n} numbers ({what}); got {x!r}") from exc
+    if arr.shape != (n,):
+        raise GantryValueError(f"{name} must have shape ({n},) ({what}); got shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise GantryValueError(f"{name} must be finite; got NaN or inf in {arr.tolist()!r}")
+    return arr
+
+
+def _check_rotation(R: FloatArray, name: str) -> FloatArray:
+    """R (3, 3) if it is a rotation within 1e-6; re-orthonormalised (SVD) when off by more than 1e-12."""
+    dev = float(np.abs(R.T @ R - np.eye(3)).max())
+    if dev > 1e-6 or np.linalg.det(R) <= 0.0:
+        raise GantryValueError(
+            f"{name} must be a rotation matrix (orthonormal within 1e-6, det +1); "
+            f"got max|R^T R - I| = {dev:.3g}, det = {np.linalg.det(R):.6g}"
+        )
+    if dev > 1e-12:
+        u, _, vt = np.linalg.svd(R)
+        R = u @ vt
+    return R
+
+
+def _check_target(target: ArrayLike, name: str = "target") -> tuple[FloatArray, FloatArray | None]:
+    """(position (3,), rotation (3, 3) or None) from a 3-vector or a 4x4 homogeneous pose."""
+    try:
+        arr = np.array(target, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise GantryValueError(
+            f"{name} must be a position (3,) [m] or a homogeneous pose (4, 4); got {target!r}"
+        ) from exc
+    if arr.shape not in ((3,), (4, 4)):
+        raise GantryValueError(
+            f"{name} must be a position (3,) [m] or a homogeneous pose (4, 4); got shape {arr.shape}"
+        )
+    if not np.isfinite(arr).all():
+        raise GantryValueError(f"{name} must be finite; got NaN or inf")
+    if arr.shape == (3,):
+        return arr, None
+    if np.abs(arr[3] - (0.0, 0.0, 0.0, 1.0)).max() > 1e-9:
+        raise GantryValueError(f"{name}'s last row must be [0, 0, 0, 1]; got {arr[3].tolist()}")
+    return arr[:3, 3].copy(), _check_rotation(arr[:3, :3].copy(), f"{name}[:3, :3]")
+
+
+def _check_tol(x: float, name: str) -> float:
+    try:
+        v = float(x)
+    except (TypeError, ValueError) as exc:
+        raise GantryValueError(f"{name} must be a positive number; got {x!r}") from exc
+    if not (math.isfinite(v) and v > 0.0):
+        raise GantryValueError(f"{name} must be a positive finite number; got {x!r}")
+    return v
+
+
+def _check_int(x: int, name: str, lo: int = 0) -> int:
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or int(x) < lo:
+        raise GantryValueError(f"{name} must be an integer >= {lo}; got {x!r}")
+    return int(x)
+
+
+# ----------------------------------------------------------------------------------------------
+# Small rotation helpers
+# ----------------------------------------------------------------------------------------------
+def _wrap(a: float) -> float:
+    """Angle wrapped into [-pi, pi]."""
+    if -math.pi <= a <= math.pi:
+        return a
+    return (a + math.pi) % _TWO_PI - math.pi
+
+
+def _log_vec(R_err: FloatArray) -> tuple[FloatArray, float]:
+    """Rotation vector w (3,) and angle [rad] with exp([w]) = R_err (3, 3); accurate near 0 and pi."""
+    v = 0.5 * np.array(
+        (R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0], R_err[1, 0] - R_err[0, 1])
+    )  # sin(angle) * axis
+    c = 0.5 * (R_err[0, 0] + R_err[1, 1] + R_err[2, 2] - 1.0)
+    s = math.sqrt(float(v @ v))
+    angle = math.atan2(s, c)
+    if s < 1e-300:
+        if c > 0.0:
+            return np.zeros(3), 0.0
+    elif c > -0.99:
+        return v * (angle / s), angle
+    # near pi: axis from the symmetric part, sign from v
+    B = 0.5 * (R_err + R_err.T) - c * np.eye(3)  # = (1 - c) a a^T
+    i = int(np.argmax(np.diag(B)))
+    axis = B[:, i] / math.sqrt(max(B[i, i], 1e-300))
+    if float(axis @ v) < 0.0:
+        axis = -axis
+    return axis * angle, angle
+
+
+def rotation_error(R_target: ArrayLike, R: ArrayLike) -> float:
+    """Angle [rad] of the rotation that takes ``R`` (3, 3) onto ``R_target`` (3, 3)."""
+    Rt = np.asarray(R_target, dtype=np.float64)
+    Rc = np.asarray(R, dtype=np.float64)
+    if Rt.shape != (3, 3) or Rc.shape != (3, 3):
+        raise GantryValueError(f"rotation_error needs two (3, 3) matrices; got {Rt.shape} and {Rc.shape}")
+    return _log_vec(Rt @ Rc.T)[1]
+
+
+def _errors(p: FloatArray, R: FloatArray, p_t: FloatArray, R_t: FloatArray | None) -> tuple[float, float]:
+    pos = float(np.linalg.norm(p_t - p))
+    rot = 0.0 if R_t is None else _log_vec(R_t @ R.T)[1]
+    return pos, rot
+
+
+def _in_range(q: FloatArray, lo: FloatArray, hi: FloatArray) -> bool:
+    return bool(np.all(q >= lo) and np.all(q <= hi))
+
+
+# ----------------------------------------------------------------------------------------------
+# Closed form of the arm
+# ----------------------------------------------------------------------------------------------
+def _wrist_solutions(
+    q1: float, s: float, R06: FloatArray, q456_ref: tuple[float, float, float]
+) -> list[tuple[float, float, float]]:
+    """(q4, q5, q6) with Rz(q4+pi/2) Ry(-q5) Rz(q6) = Ry(-s) Rz(-q1) R06, |q5| <= pi/2 (0-2 branches)."""
+    c1, s1 = math.cos(q1), math.sin(q1)
+    cs, ss = math.cos(s), math.sin(s)
+    # M = Ry(-s) Rz(-q1) R06
+    r0, r1, r2 = R06[0], R06[1], R06[2]
+    a0 = c1 * r0 + s1 * r1  # row 0 of Rz(-q1) R06
+    a1 = -s1 * r0 + c1 * r1  # row 1
+    m0 = cs * a0 - ss * r2  # row 0 of M
+    m2 = ss * a0 + cs * r2  # row 2 of M
+    m1 = a1
+    m22 = float(m2[2])
+    if m22 < -1e-12:  # |q5| would exceed 90 deg
+        return []
+    st = math.hypot(float(m0[2]), float(m1[2]))  # sin(theta), theta = -q5 in [0, pi/2]
+    theta = math.atan2(st, m22)
+    out: list[tuple[float, float, float]] = []
+    if st < 1e-9:  # wrist singular (q5 ~ 0): only q4 + q6 is defined; keep q4 of the reference
+        total = math.atan2(float(m1[0]), float(m0[0]))  # phi + psi
+        q4 = q456_ref[0]
+        out.append((q4, -theta, _wrap(total - (q4 + _HALF_PI))))
+        return out
+    phi = math.atan2(float(m1[2]), float(m0[2]))
+    psi = math.atan2(float(m2[1]), -float(m2[0]))
+    out.append((_wrap(phi - _HALF_PI), -theta, _wrap(psi)))
+    out.append((_wrap(phi + _HALF_PI), theta, _wrap(psi + math.pi)))
+    return out
+
+
+def _arm_position_branches(p: FloatArray) -> list[tuple[float, float, float]]:
+    """(q1, q2, q3) placing frame 6's origin at p (3,) in frame 0, within the ranges (0-4 branches)."""
+    x, y, z = float(p[0]), float(p[1]), float(p[2])
+    h = z - _D1
+    r2 = x * x + y * y - _DY * _DY
+    if r2 < -1e-15:
+        return []
+    px = math.sqrt(max(r2, 0.0))
+    out: list[tuple[float, float, float]] = []
+    base = math.atan2(y, x)
+    lo, hi = _ARM_LO_T, _ARM_HI_T
+    for px1 in (px, -px) if px > 0.0 else (0.0,):
+        q1 = _wrap(base - math.atan2(_DY, px1))
+        c3 = (px1 * px1 + h * h - _A2 * _A2 - _D4 * _D4) / (2.0 * _A2 * _D4)
+        if abs(c3) > 1.0 + 1e-12:
+            continue
+        a3 = math.acos(min(1.0, max(-1.0, c3)))
+        for q3 in (a3, -a3) if a3 > 0.0 else (0.0,):
+            q2 = _wrap(math.atan2(px1, h) - math.atan2(_D4 * math.sin(q3), _A2 + _D4 * math.cos(q3)))
+            qs = (q1, q2, q3)
+            if all(lo[i] - _RANGE_TOL <= qs[i] <= hi[i] + _RANGE_TOL for i in range(3)):
+                out.append(
+                    (min(hi[0], max(lo[0], q1)), min(hi[1], max(lo[1], q2)), min(hi[2], max(lo[2], q3)))
+                )
+    return out
+
+
+def _arm_closed_form(p: FloatArray, R06: FloatArray | None, q_ref: FloatArray) -> list[tuple[float, ...]]:
+    """All in-range closed-form arm solutions (tuples of 6) for frame 6 at p (3,), R06 (3, 3) or None."""
+    ref456 = (float(q_ref[3]), float(q_ref[4]), float(q_ref[5]))
+    lo, hi = _ARM_LO_T, _ARM_HI_T
+    sols: list[tuple[float, ...]] = []
+    for q1, q2, q3 in _arm_position_branches(p):
+        if R06 is None:
+            sols.append((q1, q2, q3) + ref456)
+            continue
+        for w in _wrist_solutions(q1, q2 + q3, R06, ref456):
+            if all(lo[i + 3] - _RANGE_TOL <= w[i] <= hi[i + 3] + _RANGE_TOL for i in range(3)):
+                sols.append((q1, q2, q3) + tuple(min(hi[i + 3], max(lo[i + 3], w[i])) for i in range(3)))
+    return sols
+
+
+def arm_ik_analytic(target: ArrayLike, q_ref: ArrayLike | None = None) -> FloatArray:
+    """Every closed-form arm solution within the joint ranges, nearest ``q_ref`` first.
+
+    Args:
+        target: frame 6 in frame 0, a position (3,) [m] or a pose T_0_6 (4, 4).
+        q_ref: (6,) [rad], defaults to home's arm joints; sets the order of the solutions and, for a
+            position target, the wrist joints 4-6 (which do not move frame 6's origin).
+
+    Returns:
+        (k, 6) array [rad], k = 0 (unreachable within the ranges) up to 8 (4 for a position target).
+    """
+    p, R = _check_target(target)
+    qr = Q_HOME[2:].copy() if q_ref is None else _as_vector(q_ref, 6, "q_ref", "arm joints [rad]")
+    sols = np.array(_arm_closed_form(p, R, qr), dtype=np.float64).reshape(-1, 6)
+    if len(sols):
+        sols = sols[np.argsort(((sols - qr) ** 2).sum(axis=1), kind="stable")]
+    return sols
+
+
+# ----------------------------------------------------------------------------------------------
+# Jacobian iterations (shared by the arm and the gantry)
+# ----------------------------------------------------------------------------------------------
+def _arm_pose_jac(q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    T = K.arm_fk(q)
+    return T[:3, 3], T[:3, :3], K.arm_jacobian(q)
+
+
+def _gantry_pose_jac(q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    T, J = K.fk_and_jacobian(q)
+    return T[:3, 3], T[:3, :3], J
+
+
+def _task(
+    p: FloatArray, R: FloatArray, J: FloatArray, p_t: FloatArray, R_t: FloatArray | None, w_rot: float
+) -> tuple[FloatArray, FloatArray, float, float]:
+    """Weighted task error e and Jacobian rows Jt for the current pose, plus (pos, rot) errors."""
+    e_p = p_t - p
+    pos = float(np.linalg.norm(e_p))
+    if R_t is None:
+        return e_p, J[:3], pos, 0.0
+    w, rot = _log_vec(R_t @ R.T)
+    e = np.concatenate((e_p, w_rot * w))
+    Jt = J.copy()
+    Jt[3:] *= w_rot
+    return e, Jt, pos, rot
+
+
+def _dls_iterate(
+    pose_jac,  # noqa: ANN001  q -> (p (3,), R (3, 3), J (6, n))
+    q: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    p_t: FloatArray,
+    R_t: FloatArray | None,
+    *,
+    tol_pos: float,
+    tol_rot: float,
+    max_iters: int,
+    joint_weight: FloatArray | None = None,
+    q_posture: FloatArray | None = None,
+    posture_gain: float = 0.0,
+) -> tuple[FloatArray, int]:
+    """Damped-least-squares iterations from q (clamped to [lo, hi]); returns (q, iterations).
+
+    dq = W^-1 J^T (J W^-1 J^T + lambda^2 I)^-1 e with lambda^2 = lambda0^2 + |e|^2 (Levenberg-Marquardt
+    damping: large far away, small near the goal), |dq|_inf capped at _MAX_DQ; joints that the step
+    would push past a limit are clamped and dropped from the step, which is then recomputed. With
+    q_posture, (I - J# J) posture_gain (q_posture - q) is added (null-space posture term).
+    """
+    n = q.shape[0]
+    q = np.clip(q, lo, hi)
+    w_inv0 = np.ones(n) if joint_weight is None else 1.0 / joint_weight
+    best_q, best_err = q.copy(), math.inf
+    stall = 0
+    it = 0
+    for it in range(1, max_iters + 1):  # noqa: B007
+        p, R, J = pose_jac(q)
+        e, Jt, pos, rot = _task(p, R, J, p_t, R_t, _W_ROT)
+        err = pos + _W_ROT * rot
+        if pos <= 0.5 * tol_pos and rot <= 0.5 * tol_rot:
+            return q, it - 1
+        if err < best_err * (1.0 - 1e-3):
+            best_q, best_err, stall = q.copy(), err, 0
+        else:
+            stall += 1
+            if stall >= 12:
+                break
+        lam2 = _LAMBDA0 * _LAMBDA0 + float(e @ e)
+        w_inv = w_inv0.copy()
+        m = Jt.shape[0]
+        for _ in range(3):
+            JW = Jt * w_inv  # (m, n)
+            A = JW @ Jt.T + lam2 * np.eye(m)
+            if q_posture is not None and posture_gain > 0.0 and err > 1e-4:
+                sol = np.linalg.solve(A, np.column_stack((e, Jt)))  # (m, 1 + n)
+                dq = JW.T @ sol[:, 0]
+                z = posture_gain * (q_posture - q)
+                dq += z - JW.T @ (sol[:, 1:] @ z)  # + (I - J# J) z
+            else:
+                dq = JW.T @ np.linalg.solve(A, e)
+            big = float(np.abs(dq).max())
+            if big > _MAX_DQ:
+                dq *= _MAX_DQ / big
+            q_new = q + dq
+            out = ((q_new < lo) | (q_new > hi)) & (w_inv > 0.0)
+            if not out.any():
+                break
+            w_inv[out] = 0.0  # clamp these joints, solve again without them
+        q = np.clip(q_new, lo, hi)
+    p, R, _ = pose_jac(q)
+    pos, rot = _errors(p, R, p_t, R_t)
+    if pos + _W_ROT * rot < best_err:
+        best_q = q
+    return best_q, it
+
+
+def _report_iterate(
+    q: FloatArray,
+    p_t: FloatArray,
+    R_t: FloatArray | None,
+    *,
+    tol_pos: float,
+    tol_rot: float,
+    max_iters: int,
+    path_steps: int,
+) -> tuple[FloatArray, int]:
+    """The report's method: q <- q + J^-1 dx (plain inverse) along a straight path, then Newton steps."""
+    q = q.copy()
+    T0 = K.arm_fk(q)
+    p0 = T0[:3, 3].copy()
+    w0 = None
+    if R_t is not None:
+        w0, _ = _log_vec(R_t @ T0[:3, :3].T)  # path in orientation: R(s) = exp(s [w0]) R0
+    it = 0
+    for k in range(1, path_steps + max_iters + 1):
+        sfrac = min(1.0, k / max(path_steps, 1))
+        p_k = p0 + sfrac * (p_t - p0)
+        R_k = None
+        if R_t is not None:
+            assert w0 is not None
+            R_k = _exp(sfrac * w0) @ T0[:3, :3] if sfrac < 1.0 else R_t
+        p, R, J = _arm_pose_jac(q)
+        if sfrac >= 1.0:
+            pos, rot = _errors(p, R, p_t, R_t)
+            if pos <= 0.5 * tol_pos and rot <= 0.5 * tol_rot:
+                return q, it
+        dx = p_k - p
+        try:
+            if R_k is None:
+                A = J[:3, :3]  # joints 4-6 do not move frame 6's origin: J_v = [A 0]
+                if np.linalg.cond(A) > 1e12:
+                    break
+                q[:3] += np.linalg.solve(A, dx)
+            else:
+                if np.linalg.cond(J) > 1e12:
+                    break
+                q += np.linalg.solve(J, np.concatenate((dx, _log_vec(R_k @ R.T)[0])))
+        except np.linalg.LinAlgError:
+            break
+        it += 1
+        if not np.isfinite(q).all() or np.abs(q).max() > 1e6:
+            break
+    return q, it
+
+
+def _exp(w: FloatArray) -> FloatArray:
+    """Rotation matrix exp([w]) (3, 3) of a rotation vector w (3,) [rad] (Rodrigues)."""
+    th = math.sqrt(float(w @ w))
+    if th < 1e-300:
+        return np.eye(3)
+    k = w / th
+    Kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(th) * Kx + (1.0 - math.cos(th)) * (Kx @ Kx)
+
+
+def _wrap_revolute_full(q_arm: FloatArray) -> FloatArray:
+    """Joints 1, 4, 6 (range +-pi) wrapped into [-pi, pi]; joints 2, 3, 5 left as they are."""
+    out = q_arm.copy()
+    for i in (0, 3, 5):
+        out[i] = _wrap(float(out[i]))
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# The arm
+# ----------------------------------------------------------------------------------------------
+def _arm_result(
+    q: FloatArray, p_t: FloatArray, R_t: FloatArray | None, tol_pos: float, tol_rot: float, iterations: int
+) -> IKResult:
+    if not np.isfinite(q).all():
+        return IKResult(q, False, math.inf, math.inf, iterations)
+    T = K.arm_fk(q)  # the final check, independent of the solver
+    pos, rot = _errors(T[:3, 3], T[:3, :3], p_t, R_t)
+    ok = pos <= tol_pos and rot <= tol_rot and _in_range(q, _ARM_LO, _ARM_HI)
+    q = q.copy()
+    q.setflags(write=False)
+    return IKResult(q, bool(ok), pos, rot, int(iterations))
+
+
+def arm_ik(
+    target: ArrayLike,
+    q0: ArrayLike,
+    *,
+    method: Literal["dls", "report"] = "dls",
+    tol_pos: float = 1e-6,
+    tol_rot: float = 1e-6,
+    max_iters: int = 100,
+    init: Literal["analytic", "q0"] = "analytic",
+    path_steps: int = 20,
+) -> IKResult:
+    """Inverse kinematics of the 6-DOF arm: joint values that put frame 6 at ``target`` in frame 0.
+
+    Args:
+        target: position (3,) [m] of frame 6's origin (the wrist centre) in frame 0, or its pose
+            T_0_6 (4, 4). For a position target the orientation is free.
+        q0: (6,) [rad] start configuration (clipped to the ranges for ``method="dls"``).
+        method: ``"dls"`` (damped least squares, joint ranges respected) or ``"report"`` (the
+            report's plain-inverse Jacobian method along a straight path from ``fk(q0)``).
+        tol_pos: position tolerance [m]. tol_rot: orientation tolerance [rad].
+        max_iters: most Jacobian iterations (``"report"``: after the ``path_steps`` path points).
+        init: ``"dls"`` only: ``"analytic"`` starts from the in-range closed-form solution nearest
+            ``q0`` (falls back to ``q0`` when there is none); ``"q0"`` iterates from ``q0``.
+        path_steps: ``"report"`` only: points of the straight path from the start to the target.
+
+    Returns:
+        IKResult with q (6,); ``converged`` says whether ``arm_fk(q)`` is really within tolerance
+        and ``q`` within the joint ranges. Unreachable targets give the closest ``q`` found and
+        ``converged=False``.
+    """
+    p_t, R_t = _check_target(target)
+    qs = _as_vector(q0, 6, "q0", "arm joint values joint1..joint6 [rad]")
+    tol_pos = _check_tol(tol_pos, "tol_pos")
+    tol_rot = _check_tol(tol_rot, "tol_rot")
+    max_iters = _check_int(max_iters, "max_iters")
+    if method == "report":
+        path_steps = _check_int(path_steps, "path_steps", 1)
+        q, it = _report_iterate(
+            qs, p_t, R_t, tol_pos=tol_pos, tol_rot=tol_rot, max_iters=max_iters, path_steps=path_steps
+        )
+        if np.isfinite(q).all():
+            q = _wrap_revolute_full(q)
+        return _arm_result(q, p_t, R_t, tol_pos, tol_rot, it)
+    if method != "dls":
+        raise GantryValueError(f"method must be 'dls' or 'report'; got {method!r}")
+    if init not in ("analytic", "q0"):
+        raise GantryValueError(f"init must be 'analytic' or 'q0'; got {init!r}")
+    qs = np.clip(qs, _ARM_LO, _ARM_HI)
+    q = qs
+    if init == "analytic":
+        sols = _arm_closed_form(p_t, R_t, qs)
+        if sols:
+            arr = np.array(sols)
+            q = arr[int(np.argmin(((arr - qs) ** 2).sum(axis=1)))]
+    q, it = _dls_iterate(
+        _arm_pose_jac, q, _ARM_LO, _ARM_HI, p_t, R_t, tol_pos=tol_pos, tol_rot=tol_rot, max_iters=max_iters
+    )
+    return _arm_result(q, p_t, R_t, tol_pos, tol_rot, it)
+
+
+def arm_ik_track(
+    targets: ArrayLike,
+    q0: ArrayLike,
+    *,
+    method: Literal["dls", "report"] = "dls",
+    tol_pos: float = 1e-9,
+    max_iters_per_point: int = 20,
+) -> tuple[FloatArray, FloatArray, bool]:
+    """Track a path of frame-6 positions (N, 3) [m] in frame 0 with the Jacobian IK, from q0 (6,).
+
+    Each point starts from the previous point's solution and iterates ``q <- q + J^-1 (x_k - x(q))``
+    (``"report"``, plain inverse of the 3x3 block of joints 1-3) or DLS steps (``"dls"``, joint
+    ranges respected) until the error is at most ``tol_pos``: a closed-loop version of the report's
+    ``q <- q + J^-1 dx``, so errors do not accumulate along the path. No closed form is used.
+
+    Returns:
+        (q (N, 6) [rad], position error of each point (N,) [m] recomputed with ``arm_fk``,
+        all points within tolerance and all q within the joint ranges).
+    """
+    P = np.array(targets, dtype=np.float64)
+    if P.ndim != 2 or P.shape[1] != 3 or len(P) == 0:
+        raise GantryValueError(f"targets must have shape (N, 3) [m], N >= 1; got {P.shape}")
+    if not np.isfinite(P).all():
+        raise GantryValueError("targets must be finite; got NaN or inf")
+    q = _as_vector(q0, 6, "q0", "arm joint values [rad]")
+    tol_pos = _check_tol(tol_pos, "tol_pos")
+    n_it = _check_int(max_iters_per_point, "max_iters_per_point", 1)
+    if method not in ("dls", "report"):
+        raise GantryValueError(f"method must be 'dls' or 'report'; got {method!r}")
+    Q = np.empty((len(P), 6))
+    for k, p_t in enumerate(P):
+        if method == "report":
+            for _ in range(n_it):
+                p, _, J = _arm_pose_jac(q)
+                dx = p_t - p
+                if float(np.linalg.norm(dx)) <= 0.5 * tol_pos:
+                    break
+                q = q.copy()
+                q[:3] += np.linalg.solve(J[:3, :3], dx)  # plain inverse (joints 4-6 do not move o6)
+        else:
+            q, _ = _dls_iterate(
+                _arm_pose_jac, q, _ARM_LO, _ARM_HI, p_t, None, tol_pos=tol_pos, tol_rot=1.0, max_iters=n_it
+            )
+        Q[k] = q
+    err = np.linalg.norm(K.arm_fk(Q)[:, :3, 3] - P, axis=1)
+    ok = bool((err <= tol_pos).all() and (Q >= _ARM_LO).all() and (Q <= _ARM_HI).all())
+    return Q, err, ok
+
+
+# ----------------------------------------------------------------------------------------------
+# The whole gantry (8 DOF)
+# ----------------------------------------------------------------------------------------------
+_GRID_Q1 = np.linspace(-math.pi, math.pi, 16, endpoint=False)  # joint 1 candidates [rad]
+_GRID_Q3 = np.linspace(-_HALF_PI, _HALF_PI, 13)  # joint 3 candidates [rad]
+_GRID_S = np.linspace(-math.pi, math.pi, 25)  # forearm angle q2 + q3 candidates [rad]
+_DENSE_Q3 = np.linspace(-_HALF_PI, _HALF_PI, 721)  # 0.25 deg
+_DENSE_S = np.linspace(-math.pi, math.pi, 1441)  # 0.25 deg
+
+
+def _pairs_for_height(h: float, q3s: FloatArray, ss: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """(q2, q3) pairs (k,), (k,) within the ranges with a2 cos q2 + d4 cos(q2+q3) = h."""
+    # family 1: q3 given -> R cos(q2 + beta) = h
+    A = _A2 + _D4 * np.cos(q3s)
+    B = _D4 * np.sin(q3s)
+    c = h / np.hypot(A, B)
+    ok1 = np.abs(c) <= 1.0
+    ac = np.arccos(np.clip(c, -1.0, 1.0))
+    beta = np.arctan2(B, A)
+    q2_1 = np.concatenate((ac - beta, -ac - beta))
+    q3_1 = np.concatenate((q3s, q3s))
+    ok1 = np.concatenate((ok1, ok1))
+    # family 2: s = q2 + q3 given -> a2 cos q2 = h - d4 cos s
+    c2 = (h - _D4 * np.cos(ss)) / _A2
+    ok2 = np.abs(c2) <= 1.0
+    ac2 = np.arccos(np.clip(c2, -1.0, 1.0))
+    q2_2 = np.concatenate((ac2, -ac2))
+    q3_2 = np.concatenate((ss, ss)) - q2_2
+    ok2 = np.concatenate((ok2, ok2))
+    q2 = np.concatenate((q2_1, q2_2))
+    q3 = np.concatenate((q3_1, q3_2))
+    ok = np.concatenate((ok1, ok2))
+    ok &= (np.abs(q2) <= _HALF_PI) & (np.abs(q3) <= _HALF_PI)
+    return q2[ok], q3[ok]
+
+
+class _GantryProblem:
+    """A gantry target turned into frame-0 terms: wrist height, R06, z6 and the box of arm offsets."""
+
+    def __init__(self, p_t: FloatArray, R_t: FloatArray) -> None:
+        self.p_t, self.R_t = p_t, R_t
+        self.p_wc = p_t - TOOL_LENGTH * R_t[:, 2]  # (3,) world wrist centre
+        self.R06 = _FLIP[:, None] * R_t  # (3, 3) = R_world_armbase^T R_world_tcp
+        self.z6 = self.R06[:, 2].copy()  # tool axis in frame 0
+        self.z0 = ARM_BASE_HEIGHT - float(self.p_wc[2])  # wrist height in frame 0 (z0 down)
+        self.h = self.z0 - _D1
+        # frame-0 horizontal offset (x0, y0) of the wrist from frame 0: gantry = (pwx - x0, pwy + y0)
+        self.x_lo = float(self.p_wc[0] - _Q_HI[0])
+        self.x_hi = float(self.p_wc[0] - _Q_LO[0])
+        self.y_lo = float(_Q_LO[1] - self.p_wc[1])
+        self.y_hi = float(_Q_HI[1] - self.p_wc[1])
+
+    def gantry_for(self, x0: float, y0: float) -> tuple[float, float]:
+        return float(self.p_wc[0] - x0), float(self.p_wc[1] + y0)
+
+
+def _gantry_closed_form(
+    prob: _GantryProblem, q0: FloatArray, qh: FloatArray, wp: float, dense: bool
+) -> FloatArray | None:
+    """Best closed-form 8-DOF solution (8,) or None (see the module docstring).
+
+    ``dense=False``: joint 1 on a 22.5 deg grid plus 4 special values, joint 3 on a 15 deg grid and
+    the forearm angle on a 15 deg grid (plus q0's and home's values). ``dense=True`` (used when that
+    finds nothing): joint 3 and the forearm angle on 0.25 deg grids, joint 1 at its 4 special values
+    (q0's, home's, and the two headings that make the forearm lean towards the tool axis).
+    """
+    z6 = prob.z6
+    heading = math.atan2(float(z6[1]), float(z6[0]))
+    q1s = np.array([q0[2], qh[2], heading, _wrap(heading + math.pi)])
+    q3s = np.array([q0[4], qh[4]])
+    ss = np.array([q0[3] + q0[4], qh[3] + qh[4]])
+    if dense:
+        q3s = np.concatenate((q3s, _DENSE_Q3))
+        ss = np.concatenate((ss, _DENSE_S))
+    else:
+        q1s = np.concatenate((q1s, _GRID_Q1))
+        q3s = np.concatenate((q3s, _GRID_Q3))
+        ss = np.concatenate((ss, _GRID_S))
+    q2, q3 = _pairs_for_height(prob.h, q3s, ss)
+    if q2.size == 0:
+        return None
+    s = q2 + q3
+    px1 = _A2 * np.sin(q2) + _D4 * np.sin(s)  # (k,)
+    c1 = np.cos(q1s)[:, None]  # (n1, 1)
+    s1 = np.sin(q1s)[:, None]
+    x0 = c1 * px1 - s1 * _DY  # (n1, k) wrist offset in frame 0
+    y0 = s1 * px1 + c1 * _DY
+    wrist = np.sin(s) * (c1 * z6[0] + s1 * z6[1]) + np.cos(s) * z6[2]  # = cos(q5), must be >= 0
+    ok_arm = wrist >= 1e-9
+    ok_box = (x0 >= prob.x_lo) & (x0 <= prob.x_hi) & (y0 >= prob.y_lo) & (y0 <= prob.y_hi)
+    # posture cost, separable in joint 1 and joints 2-3: distance to q0 plus wp x distance to home
+    cost = ((q1s - q0[2]) ** 2 + wp * (q1s - qh[2]) ** 2)[:, None] + (
+        (q2 - q0[3]) ** 2 + (q3 - q0[4]) ** 2 + wp * ((q2 - qh[3]) ** 2 + (q3 - qh[4]) ** 2)
+    )[None, :]  # (n1, k)
+    best_c, best_q = math.inf, None
+    valid = ok_arm & ok_box
+    if valid.any():
+        i, j = np.unravel_index(int(np.argmin(np.where(valid, cost, np.inf))), cost.shape)
+        gx, gy = prob.gantry_for(float(x0[i, j]), float(y0[i, j]))
+        q = _finish_wrist(prob, (float(q1s[i]), float(q2[j]), float(q3[j])), gx, gy, q0)
+        if q is not None:
+            best_c, best_q = float(cost[i, j]) + _wrist_cost(q, q0, qh, wp), q
+    # arm-feasible candidates that are cheaper but push the gantry past its travel: clamp the gantry
+    # and solve the arm in closed form for the rest (the arm reaches out)
+    cheaper = ok_arm & ~ok_box & (cost < best_c)
+    if cheaper.any():
+        flat = np.where(cheaper, cost, np.inf).ravel()
+        for idx in np.argsort(flat)[:3]:
+            if not math.isfinite(flat[idx]):
+                break
+            i, j = np.unravel_index(int(idx), cost.shape)
+            gx = min(_Q_HI[0], max(_Q_LO[0], float(prob.p_wc[0] - x0[i, j])))
+            gy = min(_Q_HI[1], max(_Q_LO[1], float(prob.p_wc[1] + y0[i, j])))
+            p0 = np.array((prob.p_wc[0] - gx, gy - prob.p_wc[1], prob.z0))  # wrist in frame 0
+            for sol in _arm_closed_form(p0, prob.R06, q0[2:]):
+                q = np.array((gx, gy) + sol)
+                c = float(
+                    (q[2] - q0[2]) ** 2
+                    + (q[3] - q0[3]) ** 2
+                    + (q[4] - q0[4]) ** 2
+                    + wp * ((q[2] - qh[2]) ** 2 + (q[3] - qh[3]) ** 2 + (q[4] - qh[4]) ** 2)
+                ) + _wrist_cost(q, q0, qh, wp)
+                if c < best_c:
+                    best_c, best_q = c, q
+    return best_q
+
+
+def _wrist_cost(q: FloatArray, q0: FloatArray, qh: FloatArray, wp: float) -> float:
+    d0 = q[5:] - q0[5:]
+    dh = q[5:] - qh[5:]
+    return float(d0 @ d0 + wp * (dh @ dh))
+
+
+def _finish_wrist(
+    prob: _GantryProblem, q123: tuple[float, float, float], gx: float, gy: float, q0: FloatArray
+) -> FloatArray | None:
+    q1, q2, q3 = q123
+    ref = (float(q0[5]), float(q0[6]), float(q0[7]))
+    best, best_d = None, math.inf
+    for w in _wrist_solutions(q1, q2 + q3, prob.R06, ref):
+        if not all(_ARM_LO_T[i + 3] - _RANGE_TOL <= w[i] <= _ARM_HI_T[i + 3] + _RANGE_TOL for i in range(3)):
+            continue
+        d = sum((w[i] - ref[i]) ** 2 for i in range(3))
+        if d < best_d:
+            best, best_d = w, d
+    if best is None:
+        return None
+    q = np.array((gx, gy, q1, q2, q3) + tuple(best))
+    return np.clip(q, _Q_LO, _Q_HI)
+
+
+def _gantry_result(
+    q: FloatArray, p_t: FloatArray, R_t: FloatArray | None, tol_pos: float, tol_rot: float, iterations: int
+) -> IKResult:
+    T = K.fk(q)  # the final check, independent of the solver
+    pos, rot = _errors(T[:3, 3], T[:3, :3], p_t, R_t)
+    ok = pos <= tol_pos and rot <= tol_rot and _in_range(q, _Q_LO, _Q_HI)
+    q = q.copy()
+    q.setflags(write=False)
+    return IKResult(q, bool(ok), pos, rot, int(iterations))
+
+
+def gantry_ik(
+    target: ArrayLike,
+    q0: ArrayLike | None = None,
+    *,
+    tol_pos: float = 1e-6,
+    tol_rot: float = 1e-6,
+    max_iters: int = 100,
+    posture_weight: float = 0.1,
+    q_posture: ArrayLike | None = None,
+    restarts: int = 4,
+    rng_seed: int = 0,
+) -> IKResult:
+    """Inverse kinematics of all 8 joints: joint values that put the ``tcp`` at ``target`` in the world.
+
+    Args:
+        target: world pose T_world_tcp (4, 4), or world position (3,) [m] of the tcp. For a
+            position target the orientation of ``fk(q0)`` is kept when it can be; otherwise the
+            orientation is left free (DLS on the position alone).
+        q0: (8,) start / reference configuration, defaults to home (:data:`Q_HOME`); clipped to the
+            ranges. The arm stays as close to it as the target allows.
+        tol_pos: [m], tol_rot: [rad] tolerances of the final check with :func:`kinematics.fk`.
+        max_iters: most DLS iterations per attempt (polish, fallback, each restart).
+        posture_weight: weight of the arm's distance to ``q_posture`` next to its distance to ``q0``
+            in the choice of configuration (and gain of the null-space posture term of the fallback).
+        q_posture: (8,) posture the arm is drawn to (its gantry entries are unused), default home.
+        restarts: random in-range restarts (seeded by ``rng_seed``) if everything else failed.
+
+    Returns:
+        IKResult with q (8,) within the joint ranges; ``converged`` only if ``fk(q)`` is really within
+        the tolerances. The gantry axes take the long moves; see the module docstring for the method.
+    """
+    p_t, R_t = _check_target(target)
+    qs = np.clip(
+        _as_vector(
+            Q_HOME if q0 is None else q0, 8, "q0", "joint values girder_x, crab_y [m], joint1..joint6 [rad]"
+        ),
+        _Q_LO,
+        _Q_HI,
+    )
+    qh = Q_HOME.copy() if q_posture is None else _as_vector(q_posture, 8, "q_posture", "joint values")
+    tol_pos = _check_tol(tol_pos, "tol_pos")
+    tol_rot = _check_tol(tol_rot, "tol_rot")
+    max_iters = _check_int(max_iters, "max_iters")
+    restarts = _check_int(restarts, "restarts")
+    try:
+        wp = float(posture_weight)
+    except (TypeError, ValueError) as exc:
+        raise GantryValueError(f"posture_weight must be a number >= 0; got {posture_weight!r}") from exc
+    if not (math.isfinite(wp) and wp >= 0.0):
+        raise GantryValueError(f"posture_weight must be a finite number >= 0; got {posture_weight!r}")
+
+    R_goal = R_t
+    if R_goal is None:  # position only: try to keep q0's orientation
+        R_goal = K.fk(qs)[:3, :3]
+    prob = _GantryProblem(p_t, R_goal)
+    q = _gantry_closed_form(prob, qs, qh, wp, dense=False)
+    if q is None:
+        q = _gantry_closed_form(prob, qs, qh, wp, dense=True)
+    iters = 0
+    if q is not None:
+        res = _gantry_result(q, p_t, R_t, tol_pos, tol_rot, 0)
+        if res.converged:
+            return res
+        q, iters = _dls_iterate(
+            _gantry_pose_jac, q, _Q_LO, _Q_HI, p_t, R_t, tol_pos=tol_pos, tol_rot=tol_rot, max_iters=max_iters
+        )
+        res = _gantry_result(q, p_t, R_t, tol_pos, tol_rot, iters)
+        if res.converged:
+            return res
+    # fallback: DLS from q0 with the posture term, then random restarts
+    best: IKResult | None = None
+    rng = np.random.default_rng(rng_seed)
+    starts = [qs] + [rng.uniform(_Q_LO, _Q_HI) for _ in range(restarts)]
+    for q_start in starts:
+        q, it = _dls_iterate(
+            _gantry_pose_jac,
+            q_start,
+            _Q_LO,
+            _Q_HI,
+            p_t,
+            R_t,
+            tol_pos=tol_pos,
+            tol_rot=tol_rot,
+            max_iters=max_iters,
+            q_posture=qh,
+            posture_gain=min(wp, 1.0),
+        )
+        iters += it
+        res = _gantry_result(q, p_t, R_t, tol_pos, tol_rot, iters)
+        if res.converged:
+            return res
+        if best is None or res.pos_error + _W_ROT * res.rot_error < best.pos_error + _W_ROT * best.rot_error:
+            best = res
+    assert best is not None
+    return IKResult(best.q, False, best.pos_error, best.rot_error, iters)
+
+
+# ----------------------------------------------------------------------------------------------
+# One control step
+# ----------------------------------------------------------------------------------------------
+_STEP_JOINT_WEIGHT = np.array([0.05, 0.05, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0])  # gantry axes are cheap
+_ARM_MASK = np.array([0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+
+
+def gantry_ik_step(
+    q: ArrayLike,
+    p_des: ArrayLike,
+    R_des: ArrayLike | None = None,
+    *,
+    iterations: int = 1,
+    max_step_pos: float = 0.1,
+    max_step_rot: float = 0.5,
+    posture_gain: float = 0.1,
+    q_posture: ArrayLike | None = None,
+    damping: float = _LAMBDA0,
+    out: FloatArray | None = None,
+) -> FloatArray:
+    """Joint target (8,) that moves the tcp from its pose at ``q`` towards ``p_des``, ``R_des``.
+
+    For a Cartesian controller, once per control step: ``iterations`` weighted damped-least-squares
+    iterations (default 1, ~0.1 ms each). The gantry axes weigh 0.05 in the joint metric, so they
+    carry the long moves; a null-space term pulls the arm towards ``q_posture`` (home) with gain
+    ``posture_gain`` per iteration; the Cartesian error of one iteration is capped at ``max_step_pos``
+    [m] and ``max_step_rot`` [rad], and the result is clipped to the joint ranges. Called every step
+    from the current (or last commanded) q it converges to an exact solution for reachable targets.
+
+    Args:
+        q: (8,) current joint values (clipped to the ranges first).
+        p_des: (3,) desired world position of the tcp [m].
+        R_des: (3, 3) desired world orientation of the tcp, default :data:`R_WORLD_TCP_DOWN`.
+        out: optional (8,) float64 array to write the result into (also returned).
+
+    Returns:
+        (8,) joint target within Q_LOWER..Q_UPPER.
+    """
+    qc = np.asarray(q, dtype=np.float64)
+    p_d = np.asarray(p_des, dtype=np.float64)
+    if qc.shape != (8,) or p_d.shape != (3,):
+        raise GantryValueError(
+            f"gantry_ik_step needs q of shape (8,) and p_des of shape (3,); got {qc.shape} and {p_d.shape}"
+        )
+    if R_des is None:
+        R_d = R_WORLD_TCP_DOWN
+    else:
+        R_d = np.asarray(R_des, dtype=np.float64)
+        if R_d.shape != (3, 3):
+            raise GantryValueError(f"R_des must have shape (3, 3); got {R_d.shape}")
+    if not (np.isfinite(qc).all() and np.isfinite(p_d).all() and np.isfinite(R_d).all()):
+        raise GantryValueError("gantry_ik_step: q, p_des and R_des must be finite (got NaN or inf)")
+    if R_des is not None:
+        R_d = _check_rotation(R_d, "R_des")
+    qp = Q_HOME if q_posture is None else _as_vector(q_posture, 8, "q_posture", "joint values")
+    n_it = _check_int(iterations, "iterations", 1)
+    qc = np.clip(qc, _Q_LO, _Q_HI)
+    lam2 = float(damping) ** 2
+    w_inv = 1.0 / _STEP_JOINT_WEIGHT
+    eye6 = np.eye(6)
+    for _ in range(n_it):
+        T, J = K.fk_and_jacobian(qc)
+        e = np.empty(6)
+        e[:3] = p_d - T[:3, 3]
+        n_p = math.sqrt(float(e[:3] @ e[:3]))
+        if n_p > max_step_pos:
+            e[:3] *= max_step_pos / n_p
+        w, ang = _log_vec(R_d @ T[:3, :3].T)
+        if ang > max_step_rot:
+            w *= max_step_rot / ang
+        e[3:] = _W_ROT * w
+        J[3:] *= _W_ROT
+        JW = J * w_inv  # (6, 8)
+        sol = np.linalg.solve(JW @ J.T + lam2 * eye6, np.column_stack((e, J)))  # (6, 9)
+        z = posture_gain * (qp - qc) * _ARM_MASK
+        dq = JW.T @ (sol[:, 0] - sol[:, 1:] @ z) + z
+        big = float(np.abs(dq[2:]).max())
+        if big > _MAX_DQ:
+            dq *= _MAX_DQ / big
+        qc = np.clip(qc + dq, _Q_LO, _Q_HI)
+    if out is not None:
+        out[...] = qc
+        return out
+    return qc
