@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import inspect
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -170,7 +171,7 @@ class GantryEnv(MujocoEnv):
             )
         if not np.isfinite(a).all():
             raise GantryValueError(f"action must be finite; got NaN or inf in {a.tolist()}")
-        a = np.clip(a, -1.0, 1.0)
+        a = np.minimum(np.maximum(a, -1.0), 1.0)
         self.robot.apply_action(a)
         mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
         obs, info = self._observe()
@@ -240,6 +241,7 @@ class GantryEnv(MujocoEnv):
         achieved = self.task.achieved_goal(p_tcp)
         desired = self.task.goal.copy()
         info = self.task.step_info(p_tcp, achieved, opening)
-        info["distance"] = float(np.linalg.norm(achieved - desired))
+        d = achieved - desired
+        info["distance"] = math.sqrt(float(d @ d))
         info["is_success"] = float(info["distance"] < self.task.distance_threshold)
         return {"observation": o, "achieved_goal": achieved, "desired_goal": desired}, info

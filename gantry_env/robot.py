@@ -20,6 +20,7 @@ command interface is where the limit lives).
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
@@ -44,15 +45,12 @@ _ARM = slice(2, 8)
 
 
 def rotation_error(R: FloatArray, R_des: FloatArray) -> FloatArray:
-    """0.5 * sum_i r_i x rd_i: (3,) world-frame axis * sin(angle) taking R towards R_des [rad]."""
-    a, b = R, R_des
-    return 0.5 * np.array(
-        [
-            a[1, 0] * b[2, 0] - a[2, 0] * b[1, 0] + a[1, 1] * b[2, 1] - a[2, 1] * b[1, 1] + a[1, 2] * b[2, 2] - a[2, 2] * b[1, 2],
-            a[2, 0] * b[0, 0] - a[0, 0] * b[2, 0] + a[2, 1] * b[0, 1] - a[0, 1] * b[2, 1] + a[2, 2] * b[0, 2] - a[0, 2] * b[2, 2],
-            a[0, 0] * b[1, 0] - a[1, 0] * b[0, 0] + a[0, 1] * b[1, 1] - a[1, 1] * b[0, 1] + a[0, 2] * b[1, 2] - a[1, 2] * b[0, 2],
-        ]
-    )
+    """(3,) world-frame rotation error taking R towards R_des: axis * sin(angle) [rad].
+
+    The axial vector of the skew part of ``R_des R^T`` (equal to 0.5 * sum_i r_i x rd_i).
+    """
+    m = (R_des @ R.T).ravel().tolist()
+    return np.array([0.5 * (m[7] - m[5]), 0.5 * (m[2] - m[6]), 0.5 * (m[3] - m[1])])
 
 
 def differential_ik_step(
@@ -67,32 +65,42 @@ def differential_ik_step(
 ) -> FloatArray:
     """One step of weighted damped-least-squares IK with a null-space posture term: dq (8,).
 
-    Solves ``J dq = [p_des - p; k_r * e_R]`` in the weighted least-squares sense (gantry axes cheap),
-    adds ``(I - J+ J) * k_p * (q_posture - q)`` on the arm, and re-solves with an axis frozen where it
-    sits at a joint limit and the step would push it further out.
+    Solves ``J dq = [p_des - p; k_r * e_R]`` in the weighted least-squares sense (gantry axes cheap:
+    ``min |dq - dq0|_W  s.t.  J dq = e``, damped), where ``dq0`` pulls the arm towards ``q_posture``,
+    and re-solves with an axis frozen where it sits at a joint limit and the step would push it
+    further out. Allocation-light: it runs every control step of ``"ee"`` control.
     """
     e = np.empty(6)
-    e[:3] = p_des - T[:3, 3]
-    R = T[:3, :3]
-    # rotation error (world): 0.5 * sum_i r_i x rd_i, small-angle axis * angle
-    e[3:] = rotation_error(R, R_des)
+    np.subtract(p_des, T[:3, 3], out=e[:3])
+    e[3:] = rotation_error(T[:3, :3], R_des)
     e[3:] *= _ROT_GAIN
-    Jw = J.copy()
-    Jw[3:] *= _ROT_GAIN
-    w = _JOINT_WEIGHT.copy()
+    Jw = J * _ROW_SCALE  # (6, 8) rotation rows scaled like the error
+    w = _JOINT_WEIGHT
     dq0 = np.zeros(8)
-    dq0[_ARM] = _POSTURE_GAIN * (q_posture[_ARM] - q[_ARM])
+    np.subtract(q_posture[_ARM], q[_ARM], out=dq0[_ARM])
+    dq0[_ARM] *= _POSTURE_GAIN
     for _ in range(2):
         JW = Jw * w  # (6, 8) = J W^-1
         A = JW @ Jw.T
         A.flat[::7] += _DAMPING
-        dq = JW.T @ np.linalg.solve(A, e - Jw @ dq0) + dq0
-        pushing_out = ((q <= q_low + 1e-9) & (dq < 0)) | ((q >= q_high - 1e-9) & (dq > 0))
+        y = e - Jw @ dq0
+        mujoco.mju_cholFactor(A, 0.0)  # A is symmetric positive definite (damped)
+        mujoco.mju_cholSolve(y, A, y.copy())
+        dq = JW.T @ y
+        dq += dq0
+        low = q <= q_low + 1e-9
+        high = q >= q_high - 1e-9
+        if not (low.any() or high.any()):
+            break
+        pushing_out = (low & (dq < 0)) | (high & (dq > 0))
         if not pushing_out.any():
             break
-        w[pushing_out] = 0.0
+        w = w * ~pushing_out
         dq0[pushing_out] = 0.0
     return dq
+
+
+_ROW_SCALE = np.array([1.0, 1.0, 1.0, _ROT_GAIN, _ROT_GAIN, _ROT_GAIN])[:, None]  # (6, 1)
 
 
 class GantryRobot:
@@ -130,15 +138,16 @@ class GantryRobot:
             p_des = self._p_des
             np.multiply(action[:3], C.MAX_EE_STEP, out=p_des)
             p_des += T_ref[:3, 3]
-            np.clip(p_des, self.ws_low, self.ws_high, out=p_des)
+            np.minimum(np.maximum(p_des, self.ws_low, out=p_des), self.ws_high, out=p_des)
             dq = differential_ik_step(q_ref, T_ref, J_ref, p_des, self.R_down, self.q_home)
         else:
             dq = action[:8] * self.dq_max
         # rate limit (keeping the direction of the step), then the joint ranges
-        scale = float(np.max(np.abs(dq) / self.dq_max))
+        scale = float((np.abs(dq) / self.dq_max).max())
         if scale > 1.0:
             dq /= scale
-        q_new = np.clip(q_ref + dq, self.q_low, self.q_high)
+        q_new = q_ref + dq
+        np.minimum(np.maximum(q_new, self.q_low, out=q_new), self.q_high, out=q_new)
         sim.set_q_ref(q_new)
         f_target = self.finger_low + 0.5 * (float(action[-1]) + 1.0) * (self.finger_high - self.finger_low)
         f_ref = sim.gripper_ref

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -99,10 +100,11 @@ class PickAndPlace(Task):
     def step_info(self, p_tcp: FloatArray, achieved: FloatArray, opening: float) -> dict[str, Any]:
         grasped = self.grasped(p_tcp, achieved, opening)
         w = self.weights
+        d = achieved - p_tcp
         lift = min(max((achieved[2] - H) / LIFT_HEIGHT, 0.0), 1.0) if grasped else 0.0
         return {
             "grasped": float(grasped),
-            "reward_reach": -w["reach"] * float(np.linalg.norm(achieved - p_tcp)),
+            "reward_reach": -w["reach"] * math.sqrt(float(d @ d)),
             "reward_grasp": w["grasp"] * float(grasped),
             "reward_lift": w["lift"] * lift,
         }
