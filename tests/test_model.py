@@ -75,12 +75,19 @@ def step_toward(
     target: np.ndarray,
     seconds: float,
     log: Callable[[], None] | None = None,
+    hold: int = 1,
 ) -> None:
-    """Step ``seconds``, moving the 8 axis targets toward ``target`` (8,) at most VELOCITY_LIMIT."""
+    """Step ``seconds``, moving the 8 axis targets toward ``target`` (8,) at most VELOCITY_LIMIT.
+
+    hold: physics steps between target updates (1: a smooth ramp; FRAME_SKIP: the staircase that
+    gantry_env.robot sends, one jump of VELOCITY_LIMIT * CONTROL_DT per control step).
+    """
     dt = m.opt.timestep
-    for _ in range(int(round(seconds / dt))):
-        c = d.ctrl[ax.act]
-        d.ctrl[ax.act] = c + np.clip(target - c, -C.VELOCITY_LIMIT * dt, C.VELOCITY_LIMIT * dt)
+    for i in range(int(round(seconds / dt))):
+        if i % hold == 0:
+            c = d.ctrl[ax.act]
+            dq = C.VELOCITY_LIMIT * dt * hold  # (8,) [m, rad] largest target change per update
+            d.ctrl[ax.act] = c + np.clip(target - c, -dq, dq)
         mujoco.mj_step(m, d)
         if log is not None:
             log()
@@ -440,6 +447,40 @@ def test_ramp_at_velocity_limit(load_model, k: int) -> None:
     assert ff["overshoot"] < 0.03 and ff["final_error"] < 0.002 * max(1.0, ff["distance"])
 
 
+@pytest.mark.parametrize("k", AXES, ids=C.JOINTS)
+def test_staircase_at_velocity_limit(load_model, k: int) -> None:
+    """gantry_env.robot's targets: a jump of VELOCITY_LIMIT * CONTROL_DT every control step.
+
+    The servos settle within a control period, so each jump is a small step met at up to the force
+    limit (never past it): the axis still moves at VELOCITY_LIMIT on average and stops on target.
+    """
+    m = load_model(C.SCENE_XML)
+    d = mujoco.MjData(m)
+    ax = Axes(m)
+    reset_home(m, d)
+    v = C.VELOCITY_LIMIT[k]
+    q0 = d.qpos[ax.qpos[k]]
+    sgn = step_direction(k, q0)
+    distance = min(0.5 * (C.Q_UPPER[k] - C.Q_LOWER[k]) / 2, 0.6 * v)
+    target = d.ctrl[ax.act].copy()
+    target[k] = q0 + sgn * distance
+    travel, force = [], []
+
+    def log() -> None:
+        travel.append(sgn * (d.qpos[ax.qpos[k]] - q0))
+        force.append(abs(d.actuator_force[ax.act[k]]))
+
+    t_move = distance / v
+    step_toward(m, d, ax, target, t_move + 0.6, log, hold=C.FRAME_SKIP)
+    x = np.array(travel)
+    i1, i2 = int(0.25 * t_move / m.opt.timestep), int(0.75 * t_move / m.opt.timestep)
+    mean_speed = (x[i2] - x[i1]) / ((i2 - i1) * m.opt.timestep)
+    assert mean_speed == pytest.approx(v, rel=0.05), C.JOINTS[k]
+    assert max(force) <= C.FORCE_LIMIT[k] * (1 + 1e-9)
+    assert max(0.0, x.max() - distance) < 0.01 * distance and abs(x[-1] - distance) < 0.002
+    assert not warnings_of(d)
+
+
 # ----------------------------------------------------------------------------------------------
 # gripper
 # ----------------------------------------------------------------------------------------------
@@ -472,7 +513,8 @@ def ik_tcp_path(m: mujoco.MjModel, q_arm0: np.ndarray, offsets: list[np.ndarray]
     return np.array(out)
 
 
-def test_gripper_picks_box_and_holds_it_at_full_gantry_speed(load_model) -> None:
+@pytest.mark.parametrize("hold", [1, C.FRAME_SKIP], ids=["ramp", "staircase"])
+def test_gripper_picks_box_and_holds_it_at_full_gantry_speed(load_model, hold: int) -> None:
     m = load_model(C.PICK_AND_PLACE_XML)
     d = mujoco.MjData(m)
     ax = Axes(m)
@@ -490,10 +532,10 @@ def test_gripper_picks_box_and_holds_it_at_full_gantry_speed(load_model) -> None
     def rel() -> np.ndarray:  # (3,) [m] box centre - tcp, world frame
         return d.xpos[obj] - d.site_xpos[ax.tcp]
 
-    hold = np.r_[0.0, 0.0, q_arm]
-    step_toward(m, d, ax, hold, 0.3)
+    pose0 = np.r_[0.0, 0.0, q_arm]  # (8,)
+    step_toward(m, d, ax, pose0, 0.3)
     d.ctrl[ax.gripper] = C.FINGER_RANGE[0]  # close: squeezes with the force limit
-    step_toward(m, d, ax, hold, 0.5)
+    step_toward(m, d, ax, pose0, 0.5)
     grip = d.qpos[ax.finger_qpos]
     np.testing.assert_allclose(grip, C.OBJECT_HALF_SIZE, atol=0.002)  # the fingers stop on the box
     r_grasp = rel().copy()
@@ -513,7 +555,7 @@ def test_gripper_picks_box_and_holds_it_at_full_gantry_speed(load_model) -> None
         worst[0] = max(worst[0], float(np.linalg.norm(rel() - r_lift)))
 
     for xy in ([0.9, 0.0], [0.9, 0.55], [-0.9, -0.55], [0.0, 0.0]):
-        step_toward(m, d, ax, np.r_[xy, q], 2.5, log)
+        step_toward(m, d, ax, np.r_[xy, q], 2.5, log, hold=hold)
         np.testing.assert_allclose(d.qpos[ax.qpos[:2]], xy, atol=1e-3)
     assert worst[0] < 0.01, f"the box moved {worst[0] * 1e3:.1f} mm relative to the tcp"
     assert np.linalg.norm(rel()) < 0.015  # still between the pads
