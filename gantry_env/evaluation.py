@@ -1,0 +1,748 @@
+"""Evaluation of a policy on a gantry env: success with a confidence interval, timing, smoothness.
+
+One function, :func:`evaluate_policy`, used by ``python -m train.evaluate`` (the CLI), by training's
+periodic evaluation and by the comparison script. The policy is anything that maps an observation to
+an action:
+
+- the string ``"scripted"``: the env's scripted Jacobian-IK policy (:mod:`gantry_env.scripted`);
+- a path to a Stable-Baselines3 ``.zip`` (loaded with :func:`load_sb3_model`, the algorithm read
+  from the file);
+- an object with an SB3-style ``predict(obs, state=None, episode_start=None, deterministic=True)``
+  (an SB3 model, a scripted policy), called with ``deterministic=True``;
+- a plain callable ``obs -> action``.
+
+Episode ``i`` starts from ``reset(seed=seed + i)``, so two policies evaluated with the same ``seed``
+meet the same boxes and goals. Every episode runs to the registered limit (the envs never
+terminate): "success at the end" is ``info["is_success"]`` on the last step (the usual
+gymnasium-robotics measure and the headline number), "success at any step" whether it was ever 1.
+
+Stable-Baselines3 is imported only inside :func:`load_sb3_model`: training scripts import this
+module freely.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco: headless rendering
+os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
+
+import inspect  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+import zipfile  # noqa: E402
+from collections.abc import Mapping, Sequence  # noqa: E402
+from dataclasses import asdict, dataclass, field  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+
+import gymnasium  # noqa: E402
+import numpy as np  # noqa: E402
+
+import gantry_env  # noqa: E402, F401  (registers the ids)
+from gantry_env.errors import GantryAssetError, GantryValueError  # noqa: E402
+from gantry_env.registration import ENV_IDS, ENV_SPECS  # noqa: E402
+
+CONTROL_TYPES = ("ee", "joints")
+Z95 = 1.959963984540054  # two-sided 95 % normal quantile
+#: steps-to-success percentiles reported in the distribution
+PERCENTILES = (5, 25, 50, 75, 95, 99, 100)
+HISTOGRAM_BINS = 10  # equal bins over [0, episode limit]
+FILE_MODE = 0o644  # of the files written (mkstemp makes them 0o600)
+
+#: algorithm name -> (module, class). TD3 and DDPG share a policy class (DDPG is TD3 with one update
+#: delay and no target noise), PPO/A2C/TRPO share ActorCriticPolicy: told apart by the saved data.
+ALGORITHMS: dict[str, tuple[str, str]] = {
+    "sac": ("stable_baselines3", "SAC"),
+    "td3": ("stable_baselines3", "TD3"),
+    "ddpg": ("stable_baselines3", "DDPG"),
+    "ppo": ("stable_baselines3", "PPO"),
+    "a2c": ("stable_baselines3", "A2C"),
+    "tqc": ("sb3_contrib", "TQC"),
+    "crossq": ("sb3_contrib", "CrossQ"),
+    "trpo": ("sb3_contrib", "TRPO"),
+    "ars": ("sb3_contrib", "ARS"),
+    "recurrentppo": ("sb3_contrib", "RecurrentPPO"),
+}
+
+
+# --------------------------------------------------------------------------------------------------
+# statistics
+# --------------------------------------------------------------------------------------------------
+def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion: (low, high) in [0, 1]; (0, 1) for n = 0."""
+    if n < 0 or successes < 0 or successes > n:
+        raise GantryValueError(f"need 0 <= successes <= n; got successes={successes}, n={n}")
+    if n == 0:
+        return 0.0, 1.0
+    p = successes / n
+    z2 = z * z
+    denom = 1.0 + z2 / n
+    centre = (p + z2 / (2 * n)) / denom
+    half = z * math.sqrt(p * (1.0 - p) / n + z2 / (4 * n * n)) / denom
+    low = 0.0 if successes == 0 else max(0.0, centre - half)
+    high = 1.0 if successes == n else min(1.0, centre + half)
+    return low, high
+
+
+def _summary(values: Sequence[float]) -> dict[str, float | int | None]:
+    """mean, median, p95, min, max and count of ``values`` (None where there are none)."""
+    v = np.asarray(values, dtype=np.float64)
+    if v.size == 0:
+        return {"n": 0, "mean": None, "median": None, "p95": None, "min": None, "max": None}
+    return {
+        "n": int(v.size),
+        "mean": float(v.mean()),
+        "median": float(np.median(v)),
+        "p95": float(np.percentile(v, 95)),
+        "min": float(v.min()),
+        "max": float(v.max()),
+    }
+
+
+def steps_distribution(steps: Sequence[int], limit: int, n_episodes: int | None = None) -> dict[str, Any]:
+    """Distribution of steps to success against the episode ``limit``: percentiles, histogram, margins.
+
+    ``steps``: first successful step of each episode that succeeded; ``n_episodes`` (default
+    ``len(steps)``): all episodes, the denominator of ``within_fraction_of_limit``.
+    """
+    v = np.asarray(steps, dtype=np.float64)
+    n = len(steps) if n_episodes is None else int(n_episodes)
+    edges = np.linspace(0.0, float(limit), HISTOGRAM_BINS + 1)
+    counts, _ = np.histogram(v, bins=edges) if v.size else (np.zeros(HISTOGRAM_BINS, dtype=int), None)
+    pct = {f"p{p}": (float(np.percentile(v, p)) if v.size else None) for p in PERCENTILES}
+    return {
+        "limit": int(limit),
+        "percentiles": pct,
+        "percentiles_fraction_of_limit": {k: (x / limit if x is not None else None) for k, x in pct.items()},
+        "histogram": {"edges": [float(e) for e in edges], "counts": [int(c) for c in counts]},
+        # share of *all* episodes that first succeeded within 25/50/75/100 % of the limit
+        "within_fraction_of_limit": {
+            f"{int(f * 100)}%": (float(np.sum(v <= f * limit)) / n if n else None)
+            for f in (0.25, 0.5, 0.75, 1.0)
+        },
+    }
+
+
+# --------------------------------------------------------------------------------------------------
+# results
+# --------------------------------------------------------------------------------------------------
+@dataclass
+class EpisodeResult:
+    """One episode's numbers."""
+
+    seed: int
+    steps: int  # steps taken (the episode limit: the envs never terminate)
+    success_end: bool  # info["is_success"] on the last step
+    success_any: bool  # info["is_success"] on some step
+    steps_to_success: int | None  # first step (1-based) with is_success, None if never
+    final_distance: float  # [m] info["distance"] on the last step (achieved to desired goal)
+    tcp_path_length: float  # [m] sum over steps of |delta tcp position|
+    action_abs_mean: float  # mean |a| over steps and action dimensions (after clipping to [-1, 1])
+    action_smoothness: float  # mean |a_t - a_{t-1}| over steps t >= 1 and dimensions
+    episode_return: float  # sum of rewards
+
+
+@dataclass
+class EvalResult:
+    """Everything :func:`evaluate_policy` measured; ``to_dict`` is the JSON, ``to_markdown`` the table."""
+
+    env_id: str
+    control_type: str
+    policy: str
+    episodes: int
+    seed: int
+    max_episode_steps: int
+    success_rate: float  # success at the end of the episode (headline)
+    success_rate_ci95: tuple[float, float]
+    success_any_rate: float
+    success_any_rate_ci95: tuple[float, float]
+    steps_to_success: dict[str, Any]
+    steps_to_success_distribution: dict[str, Any]
+    final_distance: dict[str, Any]
+    tcp_path_length: dict[str, Any]
+    action_abs_mean: float
+    action_smoothness: float
+    return_mean: float
+    wall_time_s: float
+    steps_per_s: float
+    video: str | None = None
+    episode_results: list[EpisodeResult] = field(default_factory=list)
+
+    @classmethod
+    def from_episodes(
+        cls,
+        episodes: list[EpisodeResult],
+        *,
+        env_id: str,
+        control_type: str,
+        policy: str,
+        seed: int,
+        max_episode_steps: int,
+        wall_time_s: float,
+        video: str | None = None,
+    ) -> EvalResult:
+        n = len(episodes)
+        if n == 0:
+            raise GantryValueError("no episodes to summarise")
+        k_end = sum(e.success_end for e in episodes)
+        k_any = sum(e.success_any for e in episodes)
+        steps = [e.steps_to_success for e in episodes if e.steps_to_success is not None]
+        dist = steps_distribution(steps, max_episode_steps, n)
+        total_steps = sum(e.steps for e in episodes)
+        return cls(
+            env_id=env_id,
+            control_type=control_type,
+            policy=policy,
+            episodes=n,
+            seed=seed,
+            max_episode_steps=max_episode_steps,
+            success_rate=k_end / n,
+            success_rate_ci95=wilson_interval(k_end, n),
+            success_any_rate=k_any / n,
+            success_any_rate_ci95=wilson_interval(k_any, n),
+            steps_to_success=_summary(steps),
+            steps_to_success_distribution=dist,
+            final_distance=_summary([e.final_distance for e in episodes]),
+            tcp_path_length=_summary([e.tcp_path_length for e in episodes]),
+            action_abs_mean=float(np.mean([e.action_abs_mean for e in episodes])),
+            action_smoothness=float(np.mean([e.action_smoothness for e in episodes])),
+            return_mean=float(np.mean([e.episode_return for e in episodes])),
+            wall_time_s=float(wall_time_s),
+            steps_per_s=float(total_steps / wall_time_s) if wall_time_s > 0 else float("inf"),
+            video=video,
+            episode_results=list(episodes),
+        )
+
+    def to_dict(self, per_episode: bool = True) -> dict[str, Any]:
+        """JSON-ready dict (NaN/inf become None); ``per_episode=False`` drops the per-episode list."""
+        d = asdict(self)
+        d["success_rate_ci95"] = list(self.success_rate_ci95)
+        d["success_any_rate_ci95"] = list(self.success_any_rate_ci95)
+        if not per_episode:
+            d.pop("episode_results")
+        return _json_clean(d)
+
+    def to_markdown(self) -> str:
+        """A Markdown summary: one metrics table and the steps-to-success distribution."""
+
+        def f(x: float | None, nd: int = 3) -> str:
+            return "-" if x is None else f"{x:.{nd}f}"
+
+        s, fd, pl = self.steps_to_success, self.final_distance, self.tcp_path_length
+        lo, hi = self.success_rate_ci95
+        alo, ahi = self.success_any_rate_ci95
+        lines = [
+            f"### {self.env_id} ({self.control_type}), policy `{self.policy}`",
+            "",
+            f"{self.episodes} episodes, seeds {self.seed}..{self.seed + self.episodes - 1}, "
+            f"limit {self.max_episode_steps} steps",
+            "",
+            "| metric | value |",
+            "|---|---|",
+            f"| success at the end | {self.success_rate:.3f} (95% CI {lo:.3f}-{hi:.3f}) |",
+            f"| success at any step | {self.success_any_rate:.3f} (95% CI {alo:.3f}-{ahi:.3f}) |",
+            f"| steps to success: mean / median / p95 | {f(s['mean'], 1)} / {f(s['median'], 1)} / "
+            f"{f(s['p95'], 1)} (of {self.max_episode_steps}) |",
+            f"| final distance [m]: mean / median / p95 | {f(fd['mean'], 4)} / {f(fd['median'], 4)} / "
+            f"{f(fd['p95'], 4)} |",
+            f"| tcp path length [m]: mean / median | {f(pl['mean'])} / {f(pl['median'])} |",
+            f"| mean \\|action\\| | {self.action_abs_mean:.3f} |",
+            f"| action smoothness (mean \\|a_t - a_t-1\\|) | {self.action_smoothness:.3f} |",
+            f"| mean return | {self.return_mean:.2f} |",
+            f"| wall time [s] | {self.wall_time_s:.1f} ({self.steps_per_s:.0f} steps/s) |",
+        ]
+        dist = self.steps_to_success_distribution
+        pct = dist["percentiles"]
+        edges = dist["histogram"]["edges"]
+        bins = [f"{int(a)}-{int(b)}" for a, b in zip(edges[:-1], edges[1:], strict=True)]
+        lines += [
+            "",
+            "Steps to success (episodes that succeeded at some step):",
+            "",
+            "| | " + " | ".join(pct) + " |",
+            "|---|" + "---|" * len(pct),
+            "| steps | " + " | ".join(f(v, 0) for v in pct.values()) + " |",
+            "| fraction of the limit | "
+            + " | ".join(f(v, 2) for v in dist["percentiles_fraction_of_limit"].values())
+            + " |",
+            "",
+            "| steps | " + " | ".join(bins) + " |",
+            "|---|" + "---|" * HISTOGRAM_BINS,
+            "| episodes | " + " | ".join(str(c) for c in dist["histogram"]["counts"]) + " |",
+        ]
+        if self.video:
+            lines += ["", f"Video of the first episode: `{self.video}`"]
+        return "\n".join(lines) + "\n"
+
+
+def _json_clean(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _json_clean(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_json_clean(v) for v in x]
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+# --------------------------------------------------------------------------------------------------
+# atomic writing
+# --------------------------------------------------------------------------------------------------
+def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> Path:
+    """Write ``data`` to ``path`` through a temp file in the same directory and ``os.replace``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data.encode() if isinstance(data, str) else data)
+        os.chmod(tmp, FILE_MODE)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def write_results(
+    result: EvalResult, out: str | os.PathLike[str], markdown: bool = True
+) -> tuple[Path, Path | None]:
+    """Write ``out`` (JSON) and, if ``markdown``, ``out`` with suffix ``.md`` beside it; both atomic."""
+    out = Path(out)
+    json_path = write_atomic(out, json.dumps(result.to_dict(), indent=2) + "\n")
+    md_path = write_atomic(out.with_suffix(".md"), result.to_markdown()) if markdown else None
+    return json_path, md_path
+
+
+def ffmpeg_available() -> bool:
+    """Whether imageio can write MP4 (the imageio-ffmpeg plugin and its binary)."""
+    try:
+        import imageio_ffmpeg
+
+        return bool(imageio_ffmpeg.get_ffmpeg_exe())
+    except Exception:  # not installed, or no binary for this platform
+        return False
+
+
+def write_video(path: str | os.PathLike[str], frames: Sequence[np.ndarray], fps: int) -> Path:
+    """Write ``frames`` (H, W, 3) uint8 as MP4 (imageio-ffmpeg) or, without ffmpeg, as GIF.
+
+    Without ffmpeg a ``.mp4`` path becomes ``.gif`` (the returned path says which was written).
+    """
+    import imageio.v2 as imageio  # lazy: only video needs it
+
+    if not frames:
+        raise GantryValueError("no frames to write")
+    path = Path(path)
+    if path.suffix.lower() != ".gif" and not ffmpeg_available():
+        path = path.with_suffix(".gif")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        if path.suffix.lower() == ".gif":
+            imageio.mimsave(tmp, list(frames), format="GIF", duration=1000.0 / fps, loop=0)
+        else:
+            imageio.mimsave(tmp, list(frames), fps=fps, macro_block_size=1)
+        os.chmod(tmp, FILE_MODE)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+# --------------------------------------------------------------------------------------------------
+# policies
+# --------------------------------------------------------------------------------------------------
+def check_env_id(env_id: str) -> None:
+    if env_id not in ENV_IDS:
+        raise GantryValueError(f"unknown env id {env_id!r}; valid: {list(ENV_IDS)}")
+
+
+def check_control_type(control_type: str) -> None:
+    if control_type not in CONTROL_TYPES:
+        raise GantryValueError(f"control_type must be one of {CONTROL_TYPES}; got {control_type!r}")
+
+
+def resolve_model_path(path: str | os.PathLike[str]) -> Path:
+    p = Path(path)
+    if p.is_file():
+        return p
+    if p.suffix != ".zip" and p.with_name(p.name + ".zip").is_file():
+        return p.with_name(p.name + ".zip")
+    raise GantryAssetError(f"model file not found: {str(p)!r}")
+
+
+def read_sb3_data(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The ``data`` JSON of an SB3 zip (as saved, nothing unpickled)."""
+    p = resolve_model_path(path)
+    try:
+        with zipfile.ZipFile(p) as z:
+            data = json.loads(z.read("data"))
+    except zipfile.BadZipFile as e:
+        raise GantryAssetError(f"{str(p)!r} is not a valid zip file ({e})") from None
+    except KeyError:
+        raise GantryAssetError(
+            f"{str(p)!r} is not a Stable-Baselines3 model (no 'data' in the zip)"
+        ) from None
+    except (json.JSONDecodeError, UnicodeDecodeError, OSError) as e:
+        raise GantryAssetError(f"{str(p)!r}: unreadable model 'data' ({type(e).__name__}: {e})") from None
+    if not isinstance(data, dict):
+        raise GantryAssetError(f"{str(p)!r}: the model's 'data' is not a JSON object")
+    return data
+
+
+def detect_algorithm(data: Mapping[str, Any]) -> tuple[str, ...]:
+    """Algorithm names that fit an SB3 ``data`` dict, best first; () if it cannot be told.
+
+    The policy class's module names the off-policy algorithms (``stable_baselines3.sac.policies``,
+    ``sb3_contrib.tqc.policies``, ...); the on-policy ones share ``ActorCriticPolicy`` and are told
+    apart by their hyper-parameters (PPO saves ``clip_range``, TRPO ``cg_max_steps``).
+    """
+    pc = data.get("policy_class")
+    module = pc.get("__module__", "") if isinstance(pc, Mapping) else ""
+    parts = module.split(".")
+    for name in ("sac", "tqc", "crossq", "ars"):
+        if name in parts:
+            return (name,)
+    if "td3" in parts:
+        return ("td3", "ddpg")
+    if "recurrent" in parts:
+        return ("recurrentppo",)
+    if module.endswith("common.policies"):
+        if "cg_max_steps" in data:
+            return ("trpo",)
+        if "clip_range" in data:
+            return ("ppo",)
+        if "n_steps" in data and "gae_lambda" in data:
+            return ("a2c",)
+    return ()
+
+
+def load_sb3_model(path: str | os.PathLike[str], algo: str | None = None) -> tuple[Any, str]:
+    """Load an SB3 model zip on the CPU: (model, algorithm name).
+
+    The algorithm is read from the file; ``algo`` gives it where the file does not tell, and must
+    agree with the file where it does. Raises GantryAssetError (missing or unreadable file) or
+    GantryValueError (unknown or contradicting algorithm).
+    """
+    p = resolve_model_path(path)
+    data = read_sb3_data(p)
+    found = detect_algorithm(data)
+    if algo is not None:
+        algo = algo.lower()
+        if algo not in ALGORITHMS:
+            raise GantryValueError(f"unknown algorithm {algo!r}; valid: {sorted(ALGORITHMS)}")
+        if found and algo not in found:
+            raise GantryValueError(f"{str(p)!r} holds a {found[0].upper()} model, not {algo.upper()}")
+    elif found:
+        algo = found[0]
+    else:
+        raise GantryValueError(
+            f"cannot tell the algorithm of {str(p)!r}; give it (--algo, one of {sorted(ALGORITHMS)})"
+        )
+    module, cls_name = ALGORITHMS[algo]
+    import importlib
+
+    try:
+        cls = getattr(importlib.import_module(module), cls_name)
+    except (ImportError, AttributeError) as e:
+        raise GantryValueError(f"algorithm {algo!r} needs {module}.{cls_name}: not available ({e})") from None
+    try:
+        model = cls.load(str(p), device="cpu")
+    except Exception as e:  # corrupt tensors, pickles from another version, ...
+        msg = str(e).strip().splitlines()[0] if str(e).strip() else ""
+        raise GantryAssetError(f"cannot load {str(p)!r} as {cls_name}: {type(e).__name__}: {msg}") from None
+    return model, algo
+
+
+def read_sidecar(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The ``<name>.json`` the training script writes beside ``<name>.zip`` ({} if there is none)."""
+    p = resolve_model_path(path)
+    side = p.with_suffix(".json")
+    if not side.is_file():
+        return {}
+    try:
+        d = json.loads(side.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError, OSError) as e:
+        raise GantryAssetError(f"cannot read {str(side)!r}: {e}") from None
+    if not isinstance(d, dict):
+        raise GantryAssetError(f"{str(side)!r} is not a JSON object")
+    return d
+
+
+def _space_summary(space: gymnasium.Space) -> str:
+    if isinstance(space, gymnasium.spaces.Dict):
+        return "Dict(" + ", ".join(f"{k}: {_space_summary(s)}" for k, s in space.spaces.items()) + ")"
+    if isinstance(space, gymnasium.spaces.Box):
+        return f"Box{tuple(space.shape)}"
+    return type(space).__name__
+
+
+def _spaces_match(a: gymnasium.Space, b: gymnasium.Space) -> bool:
+    if isinstance(a, gymnasium.spaces.Dict) or isinstance(b, gymnasium.spaces.Dict):
+        return (
+            isinstance(a, gymnasium.spaces.Dict)
+            and isinstance(b, gymnasium.spaces.Dict)
+            and set(a.spaces) == set(b.spaces)
+            and all(_spaces_match(a[k], b[k]) for k in a.spaces)
+        )
+    if isinstance(a, gymnasium.spaces.Box) and isinstance(b, gymnasium.spaces.Box):
+        return a.shape == b.shape
+    return type(a) is type(b) and a == b
+
+
+def check_model_spaces(model: Any, env: gymnasium.Env, name: str = "model") -> None:
+    """Raise GantryValueError if ``model``'s observation or action space does not fit ``env``'s."""
+    for what in ("observation_space", "action_space"):
+        ms, es = getattr(model, what, None), getattr(env, what)
+        if ms is None:
+            continue
+        if not _spaces_match(ms, es):
+            env_id = env.spec.id if env.spec else "?"
+            ct = getattr(env.unwrapped, "control_type", "?")
+            raise GantryValueError(
+                f"{name}'s {what} {_space_summary(ms)} does not match the env's {_space_summary(es)} "
+                f"({env_id}, control_type={ct!r})"
+            )
+
+
+class _Actor:
+    """Uniform ``act(obs)`` over SB3-style ``predict`` objects and plain callables."""
+
+    def __init__(self, policy: Any) -> None:
+        self.policy = policy
+        self.predict = getattr(policy, "predict", None)
+        self.takes_state = False
+        if self.predict is not None:
+            try:
+                params = inspect.signature(self.predict).parameters
+                self.takes_state = "state" in params and "episode_start" in params
+            except (TypeError, ValueError):
+                pass
+        elif not callable(policy):
+            raise GantryValueError(
+                "policy must be 'scripted', a model path, a callable obs -> action or an object with "
+                "predict(); "
+                f"got {type(policy).__name__}"
+            )
+        self.state: Any = None
+        self.start = True
+
+    def reset(self) -> None:
+        self.state, self.start = None, True
+        reset = getattr(self.policy, "reset", None)
+        if callable(reset) and not hasattr(self.policy, "learn"):  # scripted policies; not an SB3 model
+            reset()
+
+    def __call__(self, obs: Any) -> np.ndarray:
+        if self.predict is None:
+            return np.asarray(self.policy(obs))
+        if self.takes_state:
+            action, self.state = self.predict(
+                obs, state=self.state, episode_start=np.array([self.start]), deterministic=True
+            )
+        else:
+            action, _ = self.predict(obs, deterministic=True)
+        self.start = False
+        return np.asarray(action)
+
+
+def describe_policy(policy: Any) -> str:
+    if isinstance(policy, str | os.PathLike):
+        return str(policy)
+    return type(policy).__name__
+
+
+# --------------------------------------------------------------------------------------------------
+# the evaluation loop
+# --------------------------------------------------------------------------------------------------
+def make_env(
+    env_id: str,
+    control_type: str = "ee",
+    *,
+    render_mode: str | None = None,
+    video_size: tuple[int, int] = (480, 480),
+    max_episode_steps: int | None = None,
+    env_kwargs: Mapping[str, Any] | None = None,
+) -> gymnasium.Env:
+    check_env_id(env_id)
+    check_control_type(control_type)
+    kw: dict[str, Any] = dict(env_kwargs or {})
+    kw["control_type"] = control_type
+    if render_mode is not None:
+        kw.update(render_mode=render_mode, width=int(video_size[0]), height=int(video_size[1]))
+    if max_episode_steps is not None:
+        if not (isinstance(max_episode_steps, int | np.integer) and max_episode_steps >= 1):
+            raise GantryValueError(f"max_episode_steps must be a positive integer; got {max_episode_steps!r}")
+        kw["max_episode_steps"] = int(max_episode_steps)
+    return gymnasium.make(env_id, **kw)
+
+
+def evaluate_policy(
+    env_id: str,
+    policy: Any,
+    episodes: int = 100,
+    seed: int = 0,
+    control_type: str = "ee",
+    video: str | os.PathLike[str] | None = None,
+    *,
+    algo: str | None = None,
+    env_kwargs: Mapping[str, Any] | None = None,
+    max_episode_steps: int | None = None,
+    video_size: tuple[int, int] = (480, 480),
+    progress: bool = False,
+    keep_episodes: bool = True,
+) -> EvalResult:
+    """Run ``episodes`` episodes of ``policy`` on ``env_id`` (episode i from ``reset(seed=seed + i)``).
+
+    ``policy``: ``"scripted"``, a path to an SB3 zip (``algo`` if the file does not tell), an object
+    with SB3 ``predict`` or a callable obs -> action. ``video``: write the first episode there (MP4,
+    or GIF without ffmpeg; the path written is ``result.video``). ``env_kwargs`` go to ``gym.make``
+    (e.g. ``reward_type``, ``distance_threshold``); ``max_episode_steps`` overrides the registered
+    limit. A model whose spaces do not fit the env raises GantryValueError before any episode runs.
+    """
+    if not (isinstance(episodes, int | np.integer) and episodes >= 1):
+        raise GantryValueError(f"episodes must be a positive integer; got {episodes!r}")
+    if not isinstance(seed, int | np.integer):
+        raise GantryValueError(f"seed must be an integer; got {seed!r}")
+    check_env_id(env_id)
+    check_control_type(control_type)
+    name = describe_policy(policy)
+    env = make_env(
+        env_id,
+        control_type,
+        render_mode="rgb_array" if video is not None else None,
+        video_size=video_size,
+        max_episode_steps=max_episode_steps,
+        env_kwargs=env_kwargs,
+    )
+    try:
+        if isinstance(policy, str) and policy == "scripted":
+            from gantry_env.scripted import make_scripted_policy
+
+            policy = make_scripted_policy(env)
+        elif isinstance(policy, str | os.PathLike):
+            policy, algo_name = load_sb3_model(policy, algo)
+            name = f"{name} ({algo_name})"
+        check_model_spaces(policy, env, name)
+        actor = _Actor(policy)
+        spec = env.spec
+        limit = int(spec.max_episode_steps) if spec and spec.max_episode_steps else ENV_SPECS[env_id][1]
+        from gantry_env.envs import OBS_SLICES
+
+        tcp = OBS_SLICES["tcp_pos"]
+        action_space = env.action_space
+        assert isinstance(action_space, gymnasium.spaces.Box)
+        low, high = action_space.low, action_space.high
+        frames: list[np.ndarray] = []
+        results: list[EpisodeResult] = []
+        iterator: Any = range(episodes)
+        if progress:
+            from tqdm.auto import tqdm
+
+            iterator = tqdm(
+                iterator, desc=f"{env_id} {control_type}", unit="ep", leave=False, mininterval=1.0
+            )
+        t0 = time.perf_counter()
+        for i in iterator:
+            ep_seed = int(seed) + i
+            obs, info = env.reset(seed=ep_seed)
+            actor.reset()
+            record = video is not None and i == 0
+            if record:
+                frames.append(np.asarray(env.render()))
+            p_prev = np.array(obs["observation"][tcp])
+            a_prev: np.ndarray | None = None
+            path = abs_sum = smooth_sum = ret = 0.0
+            first: int | None = None
+            steps = 0
+            success = False
+            distance = float("nan")
+            while True:
+                a = actor(obs)
+                a = np.asarray(a, dtype=np.float64).reshape(env.action_space.shape)
+                obs, reward, terminated, truncated, info = env.step(a)
+                steps += 1
+                ac = np.clip(a, low, high)
+                abs_sum += float(np.mean(np.abs(ac)))
+                if a_prev is not None:
+                    smooth_sum += float(np.mean(np.abs(ac - a_prev)))
+                a_prev = ac
+                p = obs["observation"][tcp]
+                path += float(np.linalg.norm(p - p_prev))
+                p_prev = np.array(p)
+                ret += float(reward)
+                success = bool(info.get("is_success", 0.0))
+                distance = float(info.get("distance", float("nan")))
+                if success and first is None:
+                    first = steps
+                if record:
+                    frames.append(np.asarray(env.render()))
+                if terminated or truncated:
+                    break
+            results.append(
+                EpisodeResult(
+                    seed=ep_seed,
+                    steps=steps,
+                    success_end=success,
+                    success_any=first is not None,
+                    steps_to_success=first,
+                    final_distance=distance,
+                    tcp_path_length=path,
+                    action_abs_mean=abs_sum / steps,
+                    action_smoothness=smooth_sum / (steps - 1) if steps > 1 else 0.0,
+                    episode_return=ret,
+                )
+            )
+            if progress and hasattr(iterator, "set_postfix"):
+                iterator.set_postfix(
+                    success=f"{sum(r.success_end for r in results) / len(results):.3f}", refresh=False
+                )
+        wall = time.perf_counter() - t0
+        video_path = None
+        if video is not None:
+            fps = int(env.metadata.get("render_fps", 25))
+            video_path = str(write_video(video, frames, fps))
+    finally:
+        env.close()
+    result = EvalResult.from_episodes(
+        results,
+        env_id=env_id,
+        control_type=control_type,
+        policy=name,
+        seed=int(seed),
+        max_episode_steps=limit,
+        wall_time_s=wall,
+        video=video_path,
+    )
+    if not keep_episodes:
+        result.episode_results = []
+    return result
+
+
+__all__ = [
+    "ALGORITHMS",
+    "EpisodeResult",
+    "EvalResult",
+    "check_model_spaces",
+    "detect_algorithm",
+    "evaluate_policy",
+    "load_sb3_model",
+    "read_sb3_data",
+    "resolve_model_path",
+    "read_sidecar",
+    "steps_distribution",
+    "wilson_interval",
+    "write_atomic",
+    "write_results",
+    "write_video",
+]

@@ -1,0 +1,152 @@
+"""Evaluate a policy (scripted or a Stable-Baselines3 zip) on a gantry env; JSON + Markdown results.
+
+    python -m train.evaluate --env GantryPickAndPlace-v0 --policy scripted --episodes 100 --seed 0 \\
+        --out results/scripted_pnp.json
+    python -m train.evaluate --policy runs/sac_reach/best_model.zip --episodes 100 --out eval.json \\
+        --video eval.mp4
+
+``--policy PATH``: the algorithm is read from the zip (``--algo`` where it cannot be told); the env id
+and control type from ``PATH`` with suffix ``.json`` (written by the training script) if it is
+there, else ``--env`` / ``--control-type`` (default ee). Episode i starts from ``reset(seed=S + i)``.
+Writes ``--out`` (JSON) and the Markdown table beside it (``.md``), both atomically, and prints the
+table. Bad input (unknown env id, missing or corrupt model, spaces that do not match the env): one
+line on stderr, exit code 1 (2 for bad command-line syntax), no output file.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless, before anything imports mujoco
+
+import argparse  # noqa: E402
+import sys  # noqa: E402
+from collections.abc import Sequence  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import NoReturn  # noqa: E402
+
+PROG = "python -m train.evaluate"
+PROGRESS_MIN_EPISODES = 20  # a progress bar from this many episodes on
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:  # one line, not usage + message
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog=PROG, description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("--env", help="env id (one of gantry_env.ENV_IDS); a model's sidecar JSON can give it")
+    p.add_argument("--policy", required=True, help="'scripted' or the path of an SB3 model .zip")
+    p.add_argument("--episodes", type=int, default=100, help="number of episodes (default 100)")
+    p.add_argument("--seed", type=int, default=0, help="episode i is reset with seed S + i (default 0)")
+    p.add_argument(
+        "--control-type",
+        choices=("ee", "joints"),
+        default=None,
+        help="action space; for a model default: its sidecar JSON, else ee",
+    )
+    p.add_argument(
+        "--algo",
+        default=None,
+        help="SB3 algorithm of the model where the zip does not tell (sac, tqc, ppo, ...)",
+    )
+    p.add_argument(
+        "--video", default=None, metavar="FILE", help="MP4 of the first episode (GIF without ffmpeg)"
+    )
+    p.add_argument(
+        "--video-size", default="480x480", metavar="WxH", help="video frame size (default 480x480)"
+    )
+    p.add_argument("--max-steps", type=int, default=None, help="override the registered episode limit")
+    p.add_argument("--out", default=None, metavar="FILE.json", help="results JSON (and FILE.md beside it)")
+    p.add_argument("--no-episodes", action="store_true", help="leave the per-episode list out of the JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no table on stdout")
+    p.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    return p
+
+
+def _video_size(text: str) -> tuple[int, int]:
+    from gantry_env.errors import GantryValueError
+
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise GantryValueError(f"--video-size must be WxH, e.g. 480x480; got {text!r}") from None
+    if not (16 <= w <= 4096 and 16 <= h <= 4096):
+        raise GantryValueError(f"--video-size must be within 16..4096 per side; got {text!r}")
+    return w, h
+
+
+def run(args: argparse.Namespace) -> int:
+    from gantry_env import evaluation as ev
+    from gantry_env.errors import GantryValueError
+
+    control_type = args.control_type
+    env_id = args.env
+    policy: str | Path = args.policy
+    if args.policy != "scripted":
+        path = ev.resolve_model_path(args.policy)  # GantryAssetError if missing
+        side = ev.read_sidecar(path)
+        side_ct = side.get("control_type")
+        if side_ct is not None and control_type is not None and side_ct != control_type:
+            side_path = path.with_suffix(".json")
+            raise GantryValueError(
+                f"--control-type {control_type} contradicts {side_path} (control_type={side_ct!r})"
+            )
+        control_type = control_type or side_ct
+        env_id = env_id or side.get("env_id")
+        policy = path
+    if env_id is None:
+        raise GantryValueError("--env is required (no sidecar JSON beside the model gives env_id)")
+    ev.check_env_id(env_id)
+    if args.episodes < 1:
+        raise GantryValueError(f"--episodes must be >= 1; got {args.episodes}")
+    if args.out is not None and Path(args.out).suffix.lower() == ".md":
+        raise GantryValueError(f"--out is the JSON file (the .md goes beside it); got {args.out!r}")
+    result = ev.evaluate_policy(
+        env_id,
+        policy,
+        episodes=args.episodes,
+        seed=args.seed,
+        control_type=control_type or "ee",
+        video=args.video,
+        algo=args.algo,
+        max_episode_steps=args.max_steps,
+        video_size=_video_size(args.video_size),
+        progress=not args.quiet and args.episodes >= PROGRESS_MIN_EPISODES,
+        keep_episodes=not args.no_episodes,
+    )
+    if args.out is not None:
+        json_path, md_path = ev.write_results(result, args.out)
+        print(
+            f"wrote {json_path} and {md_path}" + (f" and {result.video}" if result.video else ""),
+            file=sys.stderr,
+        )
+    if not args.quiet or args.out is None:
+        print(result.to_markdown(), end="")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return run(args)
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:  # every failure is one line on stderr (--debug: the traceback)
+        if args.debug:
+            raise
+        from gantry_env.errors import GantryError
+
+        msg = " ".join(str(e).split()) or type(e).__name__
+        if not isinstance(e, GantryError | ValueError | FileNotFoundError):
+            msg = f"{type(e).__name__}: {msg}"
+        print(f"{PROG}: error: {msg}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
