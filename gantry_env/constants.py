@@ -86,6 +86,13 @@ R_WORLD_ARMBASE = np.diag([1.0, -1.0, -1.0])  # (3, 3)
 R_WORLD_ARMBASE.setflags(write=False)
 
 # --------------------------------------------------------------------------------------------
+# The ``home`` keyframe: the one nominal pose for reset and for the IK controller. Gantry centred,
+# arm bent with joint4 = 90 deg so that joint5 = -(joint2 + joint3) keeps the gripper pointing down;
+# tcp 0.12 m above the floor, 0.2 m in +x of the crab; fingers open.
+HOME_QPOS = (0.0, 0.0, 0.0, 0.9, 0.1, np.pi / 2, -1.0, 0.0)  # (8,) [m, m, rad x 6]
+HOME_FINGER = 0.035  # [m] each finger's opening at home
+
+# --------------------------------------------------------------------------------------------
 # Masses [kg]: arm 5.7 kg (links, base column and gripper), gantry 406 kg (frame, girder, crab).
 # --------------------------------------------------------------------------------------------
 MASS_FRAME = 300.0

@@ -20,8 +20,8 @@ import numpy as np
 
 from gantry_env import constants as C
 
-HOME_QPOS = (0.0, 0.0, 0.0, 0.9, 0.1, np.pi / 2, -1.0, 0.0)  # (8,) gripper down, tcp 0.12 m up
-HOME_FINGER = 0.035  # [m] open
+HOME_QPOS = C.HOME_QPOS  # re-exported: the numbers live in constants
+HOME_FINGER = C.HOME_FINGER
 
 
 class Servo(NamedTuple):

@@ -28,7 +28,6 @@ from numpy.typing import NDArray
 from gantry_env import constants as C
 from gantry_env import kinematics
 from gantry_env.errors import GantryValueError
-from gantry_env.mjcf import HOME_QPOS
 from gantry_env.sim import GantrySim
 
 FloatArray = NDArray[np.float64]
@@ -113,7 +112,7 @@ class GantryRobot:
         self.control_type = control_type
         n = 4 if control_type == "ee" else 9
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
-        self.q_home = np.array(HOME_QPOS)  # (8,)
+        self.q_home = np.array(C.HOME_QPOS)  # (8,)
         T_home, _ = kinematics.fk_and_jacobian(self.q_home)
         self.R_down = T_home[:3, :3].copy()  # (3, 3) gripper pointing down: the home orientation
         self.dq_max = C.VELOCITY_LIMIT * C.CONTROL_DT  # (8,) [m, rad] per control step

@@ -47,10 +47,7 @@ class ScriptedPolicy:
         if control_type not in ("ee", "joints"):
             raise GantryValueError(f"control_type must be 'ee' or 'joints'; got {control_type!r}")
         self.control_type = control_type
-        self.q_home = np.array(C.HOME_QPOS) if hasattr(C, "HOME_QPOS") else None
-        from gantry_env.mjcf import HOME_QPOS
-
-        self.q_home = np.array(HOME_QPOS)
+        self.q_home = np.array(C.HOME_QPOS)
         self.R_down = kinematics.fk(self.q_home)[:3, :3].copy()
         self.dq_max = C.VELOCITY_LIMIT * C.CONTROL_DT
 
