@@ -1,0 +1,26 @@
+# PPO per env id: on the dense variants (no HER); MultiInputPolicy on the Dict observation.
+GantryReachDense-v0: &ppo
+  policy: MultiInputPolicy
+  env_kwargs: {control_type: ee}
+  n_envs: 4
+  n_steps: 512
+  batch_size: 256
+  n_epochs: 10
+  learning_rate: 3.0e-4
+  gamma: 0.98
+  gae_lambda: 0.95
+  ent_coef: 0.0
+  clip_range: 0.2
+  policy_kwargs: {net_arch: [256, 256]}
+  teacher: {demo_episodes: 50, bc_updates: 1000, dagger_iterations: 2, dagger_episodes: 30, dagger_updates: 500}
+
+GantryReach-v0:
+  <<: *ppo
+
+GantryPickAndPlaceDense-v0: &pnp
+  <<: *ppo
+  policy_kwargs: {net_arch: [256, 256, 256]}
+  teacher: {demo_episodes: 300, bc_updates: 6000, dagger_iterations: 8, dagger_episodes: 100, dagger_updates: 3000}
+
+GantryPickAndPlace-v0:
+  <<: *pnp

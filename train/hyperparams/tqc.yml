@@ -1,0 +1,31 @@
+# TQC (sb3-contrib) per env id. The RL Zoo's Fetch setting ([512,512,512], batch 2048) runs at
+# ~4 env steps/s on 2 cores; this is the same algorithm sized like sac.yml.
+GantryReach-v0: &her
+  policy: MultiInputPolicy
+  env_kwargs: {control_type: ee}
+  replay_buffer_class: HerReplayBuffer
+  replay_buffer_kwargs: {n_sampled_goal: 4, goal_selection_strategy: future}
+  buffer_size: 100000
+  learning_starts: 1000
+  batch_size: 256
+  learning_rate: 1.0e-3
+  gamma: 0.95
+  tau: 0.05
+  train_freq: 1
+  gradient_steps: 1
+  top_quantiles_to_drop_per_net: 2
+  policy_kwargs: {net_arch: [256, 256], n_critics: 2, n_quantiles: 25}
+  teacher: {demo_episodes: 50, bc_updates: 1000, dagger_iterations: 2, dagger_episodes: 30, dagger_updates: 500}
+
+GantryReachDense-v0:
+  <<: *her
+
+GantryPickAndPlace-v0: &pnp
+  <<: *her
+  buffer_size: 200000
+  train_freq: 2
+  policy_kwargs: {net_arch: [256, 256, 256], n_critics: 2, n_quantiles: 25}
+  teacher: {demo_episodes: 300, bc_updates: 6000, dagger_iterations: 8, dagger_episodes: 100, dagger_updates: 3000}
+
+GantryPickAndPlaceDense-v0:
+  <<: *pnp

@@ -1,0 +1,230 @@
+"""Learning from the scripted teacher: demonstrations, behaviour cloning (BC) and DAgger.
+
+The scripted Jacobian-IK controller (:func:`gantry_env.scripted.make_scripted_policy`) is stateless,
+so it can label ANY state a student visits with the action it would take there. This module:
+
+- :func:`rollout` runs episodes with a mixture of student and teacher (``beta`` = probability of
+  executing the teacher's action at each step) and records every transition with the teacher's label;
+- :func:`bc_train` regresses the SB3 actor's deterministic output on the teacher's actions
+  (SAC/TQC: the squashed mean ``tanh(mu)``; PPO: the Gaussian mean), so the result stays an SB3
+  model, loadable with ``SAC.load`` / ``PPO.load``, whose policy acts alone (observation in, action out);
+- :func:`add_to_replay_buffer` puts the recorded transitions into an SB3 (HER) replay buffer, so an
+  off-policy run afterwards samples the demonstrations in its batches.
+
+Every env step taken here counts against the training budget (``Transitions.n_steps``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+
+from gantry_env.scripted import make_scripted_policy
+
+OBS_KEYS = ("observation", "achieved_goal", "desired_goal")
+
+
+@dataclass
+class Transitions:
+    """Flat arrays of transitions (N = total env steps) plus per-episode summaries."""
+
+    obs: dict[str, np.ndarray] = field(default_factory=dict)  # key -> (N, d)
+    next_obs: dict[str, np.ndarray] = field(default_factory=dict)  # key -> (N, d)
+    actions: np.ndarray | None = None  # (N, A) executed actions
+    labels: np.ndarray | None = None  # (N, A) teacher actions in the visited states
+    rewards: np.ndarray | None = None  # (N,)
+    ends: np.ndarray | None = None  # (N,) 1.0 on the last step of an episode (a time-limit end)
+    successes: list[float] = field(default_factory=list)  # per episode: success at its last step
+
+    @property
+    def n_steps(self) -> int:
+        return 0 if self.actions is None else len(self.actions)
+
+    def extend(self, other: Transitions) -> Transitions:
+        if other.n_steps == 0:
+            return self
+        if self.n_steps == 0:
+            return other
+        cat = np.concatenate
+        return Transitions(
+            obs={k: cat([self.obs[k], other.obs[k]]) for k in self.obs},
+            next_obs={k: cat([self.next_obs[k], other.next_obs[k]]) for k in self.next_obs},
+            actions=cat([self.actions, other.actions]),
+            labels=cat([self.labels, other.labels]),
+            rewards=cat([self.rewards, other.rewards]),
+            ends=cat([self.ends, other.ends]),
+            successes=self.successes + other.successes,
+        )
+
+    def save(self, path: str) -> None:
+        arrays = {f"obs_{k}": v for k, v in self.obs.items()}
+        arrays |= {f"next_obs_{k}": v for k, v in self.next_obs.items()}
+        arrays |= {"actions": self.actions, "labels": self.labels, "rewards": self.rewards, "ends": self.ends}
+        arrays["successes"] = np.asarray(self.successes)
+        tmp = path + ".tmp.npz"
+        np.savez(tmp, **arrays)
+        import os
+
+        os.replace(tmp, path)
+
+    @classmethod
+    def load(cls, path: str) -> Transitions:
+        d = np.load(path)
+        return cls(
+            obs={k: d[f"obs_{k}"] for k in OBS_KEYS},
+            next_obs={k: d[f"next_obs_{k}"] for k in OBS_KEYS},
+            actions=d["actions"],
+            labels=d["labels"],
+            rewards=d["rewards"],
+            ends=d["ends"],
+            successes=list(d["successes"]),
+        )
+
+
+def rollout(
+    env: gym.Env,
+    n_episodes: int,
+    student: Any = None,
+    beta: float = 1.0,
+    hold_steps: int = 20,
+    max_steps: int | None = None,
+    rng: np.random.Generator | None = None,
+    seed: int | None = None,
+) -> Transitions:
+    """Run ``n_episodes`` (at most ``max_steps`` env steps in all) and label every state with the teacher.
+
+    ``student``: an SB3 model (``predict``) or None (teacher only). At each step the teacher's
+    action is executed with probability ``beta``, the student's otherwise. An episode ends at the
+    env's time limit or ``hold_steps`` steps after the first success (the budget counts every step:
+    time spent holding a finished task teaches little). The first reset uses ``seed``.
+    """
+    rng = rng or np.random.default_rng(seed)
+    teacher = make_scripted_policy(env)
+    buf: dict[str, list] = {k: [] for k in ("obs", "next_obs", "act", "lab", "rew", "end")}
+    successes: list[float] = []
+    steps = 0
+    limit = env.spec.max_episode_steps if env.spec is not None and env.spec.max_episode_steps else 200
+    for ep in range(n_episodes):
+        if max_steps is not None and steps >= max_steps:
+            break
+        obs, _ = env.reset(seed=seed if ep == 0 else None)
+        first_success = None
+        for t in range(limit):
+            label = teacher(obs)
+            if student is not None and rng.uniform() >= beta:
+                action, _ = student.predict(obs, deterministic=True)
+                action = np.asarray(action, dtype=np.float32).reshape(label.shape)
+            else:
+                action = label
+            next_obs, reward, terminated, truncated, info = env.step(action)
+            steps += 1
+            if info.get("is_success", 0.0) and first_success is None:
+                first_success = t
+            end = (
+                terminated
+                or truncated
+                or t == limit - 1
+                or (first_success is not None and t - first_success >= hold_steps)
+                or (max_steps is not None and steps >= max_steps)
+            )
+            buf["obs"].append(obs)
+            buf["next_obs"].append(next_obs)
+            buf["act"].append(np.asarray(action, dtype=np.float32))
+            buf["lab"].append(np.asarray(label, dtype=np.float32))
+            buf["rew"].append(float(reward))
+            buf["end"].append(float(end))
+            obs = next_obs
+            if end:
+                successes.append(float(info.get("is_success", 0.0)))
+                break
+    if steps == 0:
+        return Transitions()
+    stack = lambda rows: {k: np.stack([np.asarray(r[k], dtype=np.float64) for r in rows]) for k in OBS_KEYS}  # noqa: E731
+    return Transitions(
+        obs=stack(buf["obs"]),
+        next_obs=stack(buf["next_obs"]),
+        actions=np.stack(buf["act"]),
+        labels=np.stack(buf["lab"]),
+        rewards=np.asarray(buf["rew"]),
+        ends=np.asarray(buf["end"]),
+        successes=successes,
+    )
+
+
+def _deterministic_action(model: Any, obs_t: dict[str, th.Tensor]) -> th.Tensor:
+    """The policy's deterministic action as a differentiable function of the observation."""
+    if hasattr(model, "actor") and model.actor is not None:  # SAC, TQC: tanh(mu)
+        return model.actor(obs_t, deterministic=True)
+    policy = model.policy  # PPO (on-policy ActorCriticPolicy): the Gaussian mean
+    return policy.get_distribution(obs_t).distribution.mean
+
+
+def _actor_parameters(model: Any) -> list[th.nn.Parameter]:
+    if hasattr(model, "actor") and model.actor is not None:
+        return list(model.actor.parameters())
+    policy = model.policy
+    skip = {id(p) for p in policy.value_net.parameters()}
+    return [p for p in policy.parameters() if id(p) not in skip]
+
+
+def bc_train(
+    model: Any,
+    data: Transitions,
+    n_updates: int = 2000,
+    batch_size: int = 256,
+    learning_rate: float = 1e-3,
+    seed: int = 0,
+    optimizer: th.optim.Optimizer | None = None,
+) -> tuple[float, th.optim.Optimizer]:
+    """Behaviour cloning: ``n_updates`` Adam steps of MSE(actor(obs), teacher label). Returns (last loss, optimizer).
+
+    Targets are clipped to +-0.995 (a tanh-squashed actor can't reach +-1; the env clips anyway).
+    """
+    device = model.device
+    obs_t = {k: th.as_tensor(v, dtype=th.float32, device=device) for k, v in data.obs.items()}
+    y = th.as_tensor(np.clip(data.labels, -0.995, 0.995), dtype=th.float32, device=device)
+    params = _actor_parameters(model)
+    opt = optimizer or th.optim.Adam(params, lr=learning_rate)
+    model.policy.set_training_mode(True)
+    gen = th.Generator().manual_seed(seed)
+    n = len(y)
+    loss_value = float("nan")
+    for _ in range(n_updates):
+        idx = th.randint(0, n, (min(batch_size, n),), generator=gen)
+        pred = _deterministic_action(model, {k: v[idx] for k, v in obs_t.items()})
+        loss = th.mean((pred - y[idx]) ** 2)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        loss_value = float(loss.item())
+    model.policy.set_training_mode(False)
+    return loss_value, opt
+
+
+def set_exploration_std(model: Any, log_std: float) -> None:
+    """After BC: a state-independent, small exploration noise for RL fine-tuning (log of std)."""
+    if hasattr(model, "actor") and model.actor is not None and hasattr(model.actor, "log_std"):
+        layer = model.actor.log_std
+        if isinstance(layer, th.nn.Linear):
+            with th.no_grad():
+                layer.weight.zero_()
+                layer.bias.fill_(log_std)
+    elif hasattr(model.policy, "log_std"):
+        with th.no_grad():
+            model.policy.log_std.fill_(log_std)
+
+
+def add_to_replay_buffer(model: Any, data: Transitions) -> None:
+    """Append the transitions to an off-policy model's (HER) replay buffer, one env at a time."""
+    rb = model.replay_buffer
+    for i in range(data.n_steps):
+        obs = {k: data.obs[k][i : i + 1] for k in OBS_KEYS}
+        nxt = {k: data.next_obs[k][i : i + 1] for k in OBS_KEYS}
+        done = np.array([data.ends[i] > 0.5])
+        # episodes end on a time limit (or a success hold): not a true terminal state
+        infos = [{"TimeLimit.truncated": bool(done[0]), "is_success": 0.0}]
+        rb.add(obs, nxt, data.actions[i : i + 1], np.array([data.rewards[i]]), done, infos)

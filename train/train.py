@@ -1,0 +1,531 @@
+"""Train PPO / SAC / TQC on the gantry envs, optionally learning from the scripted teacher.
+
+    python -m train.train --algo sac --env GantryPickAndPlace-v0 --timesteps 200000 --seed 0 \
+        --out runs/pnp_sac_dagger --teacher dagger
+    python -m train.train ... --resume          # continue an interrupted run (steps and replay buffer)
+
+Hyperparameters: ``train/hyperparams/<algo>.yml`` keyed by env id (RL Zoo style); every key is
+checked against the algorithm's constructor before anything runs. Non-constructor keys: ``policy``,
+``env_kwargs`` (e.g. ``control_type``), ``n_envs`` (PPO), ``teacher`` (defaults of the teacher options).
+``--hp KEY=YAML`` overrides a key (``--hp 'policy_kwargs={net_arch: [16]}'``).
+
+The budget ``--timesteps`` counts EVERY env step: the teacher's demonstrations and the DAgger
+rollouts included (evaluation episodes are not counted; they use held-out seeds). Outputs under
+``--out``: ``tb/`` (TensorBoard), ``checkpoints/`` (atomic: model, replay buffer, state.json),
+``curve.json`` (success rate vs env steps and wall time), ``policy.zip`` + ``policy.json`` (final).
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import json
+import os
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+HP_DIR = Path(__file__).parent / "hyperparams"
+ALGO_NAMES = ("ppo", "sac", "tqc")
+TEACHER_MODES = ("none", "demos", "bc", "dagger")
+#: keys of a YAML entry that are not constructor arguments of the algorithm
+SPECIAL_KEYS = ("policy", "env_kwargs", "n_envs", "teacher")
+TEACHER_DEFAULTS: dict[str, Any] = {
+    "demo_episodes": 200,  # scripted episodes first (prefill / BC data)
+    "hold_steps": 20,  # an episode of the teacher phase ends this many steps after the first success
+    "bc_updates": 3000,  # Adam steps of behaviour cloning after the demonstrations
+    "bc_batch_size": 256,
+    "bc_learning_rate": 1.0e-3,
+    "dagger_iterations": 6,
+    "dagger_episodes": 100,  # student rollouts per DAgger iteration, labelled by the teacher
+    "dagger_beta0": 0.5,  # probability of executing the teacher's action at iteration 0 ...
+    "dagger_beta_decay": 0.5,  # ... times this at every further iteration
+    "dagger_updates": 2000,  # BC updates after each iteration, on the aggregated data set
+    "finetune_log_std": -1.5,  # exploration noise of the cloned actor if RL continues
+}
+#: evaluation seeds: periodic (validation) evaluation; the final held-out test set is 10_000..10_199
+VALIDATION_SEED0 = 20_000
+TEST_SEED0 = 10_000
+
+
+class TrainError(Exception):
+    """A bad command line or hyperparameter file: reported in one line, before any training."""
+
+
+def algo_class(name: str) -> type:
+    if name not in ALGO_NAMES:
+        raise TrainError(f"unknown --algo {name!r}; valid: {', '.join(ALGO_NAMES)}")
+    if name == "tqc":
+        from sb3_contrib import TQC
+
+        return TQC
+    import stable_baselines3 as sb3
+
+    return {"ppo": sb3.PPO, "sac": sb3.SAC}[name]
+
+
+def load_hyperparams(algo: str, env_id: str, overrides: list[str] | None = None, path: Path | None = None) -> dict[str, Any]:
+    """The YAML entry for ``env_id`` (with ``--hp`` overrides), checked against the algorithm's signature."""
+    import gantry_env
+
+    if env_id not in gantry_env.ENV_IDS:
+        raise TrainError(f"unknown --env {env_id!r}; valid: {', '.join(gantry_env.ENV_IDS)}")
+    cls = algo_class(algo)
+    path = path or HP_DIR / f"{algo}.yml"
+    if not path.exists():
+        raise TrainError(f"no hyperparameter file {path}")
+    with open(path) as f:
+        table = yaml.safe_load(f) or {}
+    if env_id not in table:
+        raise TrainError(f"{path} has no entry for {env_id!r}; entries: {', '.join(table)}")
+    hp = dict(table[env_id])
+    for item in overrides or []:
+        if "=" not in item:
+            raise TrainError(f"--hp expects KEY=YAML_VALUE; got {item!r}")
+        key, value = item.split("=", 1)
+        hp[key.strip()] = yaml.safe_load(value)
+    valid = [p for p in inspect.signature(cls.__init__).parameters if p not in ("self", "env", "policy")]
+    unknown = sorted(set(hp) - set(valid) - set(SPECIAL_KEYS))
+    if unknown:
+        raise TrainError(
+            f"{path} [{env_id}]: {cls.__name__} takes no argument(s) {unknown}; valid: {valid} (+ {list(SPECIAL_KEYS)})"
+        )
+    teacher = hp.get("teacher") or {}
+    bad = sorted(set(teacher) - set(TEACHER_DEFAULTS))
+    if bad:
+        raise TrainError(f"{path} [{env_id}]: unknown teacher option(s) {bad}; valid: {sorted(TEACHER_DEFAULTS)}")
+    if algo == "ppo" and "replay_buffer_class" in hp:
+        raise TrainError("ppo takes no replay buffer")
+    return hp
+
+
+def _write_json(path: Path, obj: Any) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w") as f:
+        json.dump(obj, f, indent=2)
+    os.replace(tmp, path)
+
+
+# --- evaluation ---------------------------------------------------------------------------------
+def evaluate(model: Any, env_id: str, env_kwargs: dict[str, Any], n_episodes: int, seed0: int) -> dict[str, float]:
+    """Success rate etc. of a policy (``predict``) on seeds seed0..seed0+n-1 (deterministic actions).
+
+    Uses ``gantry_env.evaluation.evaluate_policy`` when it is there, else an equivalent loop here.
+    """
+    try:
+        from gantry_env.evaluation import evaluate_policy  # the shared evaluation tool
+    except ImportError:
+        evaluate_policy = None
+    if evaluate_policy is not None:
+        try:
+            return _call_shared_evaluation(evaluate_policy, model, env_id, env_kwargs, n_episodes, seed0)
+        except TypeError:
+            pass  # a signature this adapter doesn't know: fall back to the loop below
+    return evaluate_loop(model, env_id, env_kwargs, n_episodes, seed0)
+
+
+def _call_shared_evaluation(fn: Any, model: Any, env_id: str, env_kwargs: dict[str, Any], n: int, seed0: int) -> dict[str, float]:
+    params = inspect.signature(fn).parameters
+    kw: dict[str, Any] = {}
+    seeds = list(range(seed0, seed0 + n))
+    for name in params:
+        if name in ("env_id", "env"):
+            kw[name] = env_id
+        elif name in ("seeds",):
+            kw[name] = seeds
+        elif name in ("n_episodes", "episodes"):
+            kw[name] = n
+        elif name in ("seed", "seed0", "first_seed"):
+            kw[name] = seed0
+        elif name in ("env_kwargs",):
+            kw[name] = env_kwargs
+        elif name in ("control_type",) and "control_type" in env_kwargs:
+            kw[name] = env_kwargs["control_type"]
+        elif name in ("deterministic",):
+            kw[name] = True
+    first = next(iter(params))
+    out = fn(model, **{k: v for k, v in kw.items() if k != first})
+    res = out if isinstance(out, dict) else getattr(out, "__dict__", None) or {}
+    if hasattr(out, "summary"):
+        res = out.summary() if callable(out.summary) else out.summary
+    if "success_rate" not in res:
+        raise TypeError("no success_rate in the shared evaluation's result")
+    return {k: float(v) for k, v in res.items() if isinstance(v, int | float | np.floating | np.integer)}
+
+
+def evaluate_loop(model: Any, env_id: str, env_kwargs: dict[str, Any], n_episodes: int, seed0: int) -> dict[str, float]:
+    """Fallback evaluation: success at the last step, first step of success, final distance, path, jerk."""
+    import gymnasium as gym
+
+    import gantry_env  # noqa: F401
+
+    env = gym.make(env_id, **env_kwargs)
+    succ, first, dist, path, smooth = [], [], [], [], []
+    for i in range(n_episodes):
+        obs, _ = env.reset(seed=seed0 + i)
+        f, length, prev_a, da = None, 0.0, None, []
+        p_prev = obs["observation"][16:19].copy()  # tcp position, OBS_SLICES["tcp_pos"]
+        for t in range(env.spec.max_episode_steps):
+            a, _ = model.predict(obs, deterministic=True)
+            a = np.asarray(a, dtype=np.float32).reshape(env.action_space.shape)
+            obs, _, term, trunc, info = env.step(a)
+            p = obs["observation"][16:19]
+            length += float(np.linalg.norm(p - p_prev))
+            p_prev = p.copy()
+            if prev_a is not None:
+                da.append(float(np.linalg.norm(a - prev_a)))
+            prev_a = a
+            if info["is_success"] and f is None:
+                f = t + 1
+            if term or trunc:
+                break
+        succ.append(float(info["is_success"]))
+        first.append(f)
+        dist.append(float(info["distance"]))
+        path.append(length)
+        smooth.append(float(np.mean(da)) if da else 0.0)
+    env.close()
+    firsts = [x for x in first if x is not None]
+    return {
+        "success_rate": float(np.mean(succ)),
+        "steps_to_success": float(np.median(firsts)) if firsts else float("nan"),
+        "final_distance": float(np.mean(dist)),
+        "path_length": float(np.mean(path)),
+        "action_change": float(np.mean(smooth)),
+        "n_episodes": float(n_episodes),
+    }
+
+
+# --- callbacks ----------------------------------------------------------------------------------
+def make_callbacks(run: Run) -> list[Any]:
+    from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
+
+    class SuccessEval(BaseCallback):
+        """Every ``eval_freq`` env steps: success rate on validation seeds, to TensorBoard and curve.json."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.last = run.state.get("last_eval_step", 0)
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps - self.last >= run.args.eval_freq:
+                self.last = self.num_timesteps
+                run.log_eval(self.model, phase="rl")
+            return True
+
+    class AtomicCheckpoint(CheckpointCallback):
+        """CheckpointCallback writing model + replay buffer under new names, then state.json, then
+        deleting the previous pair: an interrupted run always leaves a consistent, loadable checkpoint."""
+
+        def _on_step(self) -> bool:
+            if self.n_calls % self.save_freq == 0:
+                run.checkpoint(self.model, phase="rl")
+            return True
+
+    every = max(1, run.args.checkpoint_freq // max(1, run.n_envs))
+    return [SuccessEval(), AtomicCheckpoint(save_freq=every, save_path=str(run.ckpt_dir), save_replay_buffer=True)]
+
+
+# --- the run ------------------------------------------------------------------------------------
+class Run:
+    def __init__(self, args: argparse.Namespace, argv: list[str]) -> None:
+        self.args = args
+        self.argv = argv
+        self.cls = algo_class(args.algo)
+        self.hp = load_hyperparams(args.algo, args.env, args.hp, Path(args.hyperparams) if args.hyperparams else None)
+        if args.teacher not in TEACHER_MODES:
+            raise TrainError(f"unknown --teacher {args.teacher!r}; valid: {', '.join(TEACHER_MODES)}")
+        if args.teacher == "demos" and args.algo == "ppo":
+            raise TrainError("--teacher demos pre-fills a replay buffer: use sac or tqc (or --teacher bc/dagger with ppo)")
+        if args.timesteps <= 0:
+            raise TrainError(f"--timesteps must be positive; got {args.timesteps}")
+        self.env_kwargs = dict(self.hp.pop("env_kwargs", None) or {})
+        if args.control_type:
+            self.env_kwargs["control_type"] = args.control_type
+        self.env_kwargs.setdefault("control_type", "ee")
+        self.teacher_cfg = {**TEACHER_DEFAULTS, **(self.hp.pop("teacher", None) or {})}
+        for item in args.teacher_opt or []:
+            k, v = item.split("=", 1)
+            if k not in TEACHER_DEFAULTS:
+                raise TrainError(f"unknown --teacher-opt {k!r}; valid: {sorted(TEACHER_DEFAULTS)}")
+            self.teacher_cfg[k] = yaml.safe_load(v)
+        self.policy_name = self.hp.pop("policy", "MultiInputPolicy")
+        self.n_envs = int(self.hp.pop("n_envs", 1))
+        self.out = Path(args.out)
+        self.ckpt_dir = self.out / "checkpoints"
+        self.state_path = self.ckpt_dir / "state.json"
+        if self.state_path.exists() and not args.resume:
+            raise TrainError(f"{self.out} already has a checkpoint: use --resume, or another --out")
+        if args.resume and not self.state_path.exists():
+            raise TrainError(f"--resume: no checkpoint in {self.ckpt_dir}")
+        self.state: dict[str, Any] = json.loads(self.state_path.read_text()) if args.resume else {}
+        self.curve: list[dict[str, Any]] = []
+        if args.resume and (self.out / "curve.json").exists():
+            self.curve = json.loads((self.out / "curve.json").read_text())
+        self.t0 = time.time() - float(self.state.get("wall_s", 0.0))
+
+    # environments
+    def make_env(self) -> Any:
+        import gymnasium as gym
+        from stable_baselines3.common.env_util import make_vec_env
+
+        import gantry_env  # noqa: F401
+
+        if self.args.algo == "ppo":
+            return make_vec_env(self.args.env, n_envs=self.n_envs, seed=self.args.seed, env_kwargs=self.env_kwargs)
+        from stable_baselines3.common.monitor import Monitor
+        from stable_baselines3.common.vec_env import DummyVecEnv
+
+        def thunk() -> gym.Env:
+            return Monitor(gym.make(self.args.env, **self.env_kwargs))
+
+        venv = DummyVecEnv([thunk])
+        venv.seed(self.args.seed)
+        return venv
+
+    def build_model(self, env: Any) -> Any:
+        kwargs = dict(self.hp)
+        if "replay_buffer_class" in kwargs:
+            name = kwargs["replay_buffer_class"]
+            if name != "HerReplayBuffer":
+                raise TrainError(f"replay_buffer_class must be HerReplayBuffer (or absent); got {name!r}")
+            from stable_baselines3 import HerReplayBuffer
+
+            kwargs["replay_buffer_class"] = HerReplayBuffer
+        try:
+            return self.cls(self.policy_name, env, seed=self.args.seed, verbose=0, device="cpu", **kwargs)
+        except (TypeError, ValueError, AssertionError) as e:
+            raise TrainError(f"{self.cls.__name__}({self.args.env}): {e}") from e
+
+    # logging
+    def wall(self) -> float:
+        return time.time() - self.t0
+
+    def log_eval(self, model: Any, phase: str, steps: int | None = None, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+        steps = int(model.num_timesteps if steps is None else steps)
+        res = evaluate(model, self.args.env, self.env_kwargs, self.args.eval_episodes, VALIDATION_SEED0)
+        row = {"env_steps": steps, "wall_s": round(self.wall(), 1), "phase": phase, **res, **(extra or {})}
+        self.curve.append(row)
+        _write_json(self.out / "curve.json", self.curve)
+        self.state["last_eval_step"] = steps
+        if model.get_env() is not None or True:
+            try:
+                model.logger.record("eval/success_rate", res["success_rate"])
+                model.logger.record("eval/final_distance", res.get("final_distance", float("nan")))
+                model.logger.record("time/env_steps_total", steps)
+                model.logger.dump(steps)
+            except Exception:  # a logger not configured yet (no learn() call so far)
+                pass
+        print(
+            f"[eval] {phase} steps={steps} wall={row['wall_s']:.0f}s success={res['success_rate']:.2f} "
+            f"dist={res.get('final_distance', float('nan')):.3f} {extra or ''}",
+            flush=True,
+        )
+        return row
+
+    def checkpoint(self, model: Any, phase: str, data_path: str | None = None, **state: Any) -> None:
+        """Atomic: new files under new names, then state.json (os.replace), then remove the old ones."""
+        self.ckpt_dir.mkdir(parents=True, exist_ok=True)
+        steps = int(model.num_timesteps)
+        old = dict(self.state)
+        name = f"model_{steps}_{phase}.zip"
+        model.save(self.ckpt_dir / name)
+        rb_name = None
+        if hasattr(model, "replay_buffer") and model.replay_buffer is not None and phase == "rl":
+            rb_name = f"replay_buffer_{steps}.pkl"
+            model.save_replay_buffer(self.ckpt_dir / rb_name)
+        self.state.update(
+            {"model": name, "replay_buffer": rb_name, "phase": phase, "num_timesteps": steps, "wall_s": self.wall(), **state}
+        )
+        if data_path is not None:
+            self.state["teacher_data"] = data_path
+        _write_json(self.state_path, self.state)
+        for key in ("model", "replay_buffer"):
+            if old.get(key) and old[key] != self.state.get(key):
+                (self.ckpt_dir / old[key]).unlink(missing_ok=True)
+
+    # phases
+    def teacher_phase(self, model: Any, env_id: str) -> Any:
+        """Demonstrations, BC and DAgger per --teacher; returns the aggregated Transitions."""
+        import gymnasium as gym
+
+        from train import teacher as T
+
+        cfg = self.teacher_cfg
+        mode = self.args.teacher
+        budget = self.args.timesteps
+        env = gym.make(env_id, **self.env_kwargs)
+        data_file = str(self.ckpt_dir / "teacher_data.npz")
+        state = self.state
+        it0 = 0
+        if state.get("phase") == "teacher" and state.get("teacher_data") and Path(state["teacher_data"]).exists():
+            data = T.Transitions.load(state["teacher_data"])
+            it0 = int(state.get("dagger_iteration", -1)) + 1
+            print(f"[teacher] resumed: {data.n_steps} steps of data, DAgger iteration {it0}", flush=True)
+        else:
+            data = T.rollout(
+                env, cfg["demo_episodes"], hold_steps=cfg["hold_steps"], max_steps=budget, seed=self.args.seed + 1_000_000
+            )
+            model.num_timesteps = data.n_steps
+            print(
+                f"[teacher] {len(data.successes)} demonstrations, {data.n_steps} env steps, "
+                f"teacher success {np.mean(data.successes):.2f}",
+                flush=True,
+            )
+            if mode in ("bc", "dagger"):
+                loss, _ = T.bc_train(model, data, cfg["bc_updates"], cfg["bc_batch_size"], cfg["bc_learning_rate"], self.args.seed)
+                self.log_eval(model, "bc", extra={"bc_loss": round(loss, 5), "data_steps": data.n_steps})
+            if mode == "dagger":
+                data.save(data_file)
+                self.checkpoint(model, "teacher", data_path=data_file, dagger_iteration=-1)
+        if mode == "dagger":
+            opt = None
+            rng = np.random.default_rng(self.args.seed + 7)
+            for it in range(it0, int(cfg["dagger_iterations"])):
+                left = budget - int(model.num_timesteps)
+                if left <= 0:
+                    break
+                beta = float(cfg["dagger_beta0"]) * float(cfg["dagger_beta_decay"]) ** it
+                new = T.rollout(
+                    env, cfg["dagger_episodes"], student=model, beta=beta, hold_steps=cfg["hold_steps"],
+                    max_steps=left, rng=rng, seed=self.args.seed + 2_000_000 + 10_000 * it,
+                )
+                data = data.extend(new)
+                model.num_timesteps = int(model.num_timesteps) + new.n_steps
+                loss, opt = T.bc_train(
+                    model, data, cfg["dagger_updates"], cfg["bc_batch_size"], cfg["bc_learning_rate"], self.args.seed + it, opt
+                )
+                self.log_eval(
+                    model, f"dagger{it}",
+                    extra={"beta": beta, "rollout_success": float(np.mean(new.successes)) if new.successes else 0.0,
+                           "bc_loss": round(loss, 5), "data_steps": data.n_steps},
+                )
+                data.save(data_file)
+                self.checkpoint(model, "teacher", data_path=data_file, dagger_iteration=it)
+        env.close()
+        return data
+
+    def run(self) -> dict[str, Any]:
+        import torch as th
+        from stable_baselines3.common.logger import configure
+
+        th.set_num_threads(self.args.threads)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.ckpt_dir.mkdir(parents=True, exist_ok=True)
+        env = self.make_env()
+        off_policy = self.args.algo in ("sac", "tqc")
+        if self.args.resume:
+            model = self.cls.load(self.ckpt_dir / self.state["model"], env=env, device="cpu")
+            if off_policy and self.state.get("replay_buffer"):
+                model.load_replay_buffer(self.ckpt_dir / self.state["replay_buffer"])
+            print(f"[resume] {self.state['model']} at {model.num_timesteps} env steps (phase {self.state['phase']})", flush=True)
+        else:
+            model = self.build_model(env)
+        model.set_logger(configure(str(self.out / "tb"), ["csv", "tensorboard"]))
+        teacher_data = None
+        if self.args.teacher != "none" and self.state.get("phase") != "rl" and not self.state.get("teacher_done"):
+            teacher_data = self.teacher_phase(model, self.args.env)
+            self.state["teacher_done"] = True
+            self.state["teacher_steps"] = int(model.num_timesteps)
+            if self.args.teacher in ("bc", "dagger") and not self.args.no_finetune:
+                from train.teacher import set_exploration_std
+
+                set_exploration_std(model, float(self.teacher_cfg["finetune_log_std"]))
+            if off_policy and teacher_data is not None:
+                from train.teacher import add_to_replay_buffer
+
+                add_to_replay_buffer(model, teacher_data)
+            self.checkpoint(model, "rl" if off_policy else "teacher", teacher_done=True)
+        remaining = self.args.timesteps - int(model.num_timesteps)
+        if remaining > 0 and not (self.args.teacher in ("bc", "dagger") and self.args.no_finetune):
+            if not self.curve:
+                self.log_eval(model, "init")
+            model.learn(
+                total_timesteps=remaining,
+                callback=make_callbacks(self),
+                reset_num_timesteps=False,
+                progress_bar=self.args.progress,
+                tb_log_name="rl",
+            )
+            self.checkpoint(model, "rl")
+        final = self.finish(model)
+        env.close()
+        return final
+
+    def finish(self, model: Any) -> dict[str, Any]:
+        """policy.zip (no replay buffer) + policy.json with the command and a held-out evaluation."""
+        path = self.out / "policy.zip"
+        tmp = self.out / "policy.tmp.zip"
+        model.save(tmp)
+        os.replace(tmp, path)
+        test = evaluate(model, self.args.env, self.env_kwargs, self.args.test_episodes, TEST_SEED0)
+        last = self.curve[-1] if self.curve else {}
+        meta = {
+            "algo": self.args.algo,
+            "env_id": self.args.env,
+            "control_type": self.env_kwargs["control_type"],
+            "env_kwargs": self.env_kwargs,
+            "teacher": self.args.teacher,
+            "teacher_options": self.teacher_cfg if self.args.teacher != "none" else None,
+            "command": "python -m train.train " + " ".join(shlex.quote(a) for a in self.argv),
+            "seed": self.args.seed,
+            "budget_env_steps": self.args.timesteps,
+            "env_steps_used": int(model.num_timesteps),
+            "teacher_env_steps": int(self.state.get("teacher_steps", 0)),
+            "wall_s": round(self.wall(), 1),
+            "hyperparams": {k: (v if not isinstance(v, type) else v.__name__) for k, v in self.hp.items()},
+            "evaluation": {"seeds": [TEST_SEED0, TEST_SEED0 + self.args.test_episodes - 1], **test},
+            "last_validation": last,
+        }
+        _write_json(self.out / "policy.json", meta)
+        print(f"[done] {path}: held-out success {test['success_rate']:.3f} ({self.args.test_episodes} seeds), "
+              f"{meta['env_steps_used']} env steps, {meta['wall_s']:.0f} s", flush=True)
+        return meta
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m train.train", description=__doc__.split("\n")[0])
+    p.add_argument("--algo", required=True, help=f"one of {ALGO_NAMES}")
+    p.add_argument("--env", required=True, help="a gantry env id (gantry_env.ENV_IDS)")
+    p.add_argument("--timesteps", type=int, required=True, help="budget: every env step, teacher's included")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="run directory, e.g. runs/NAME")
+    p.add_argument("--resume", action="store_true", help="continue from --out's checkpoint")
+    p.add_argument("--teacher", default="none", help=f"one of {TEACHER_MODES}")
+    p.add_argument("--teacher-opt", action="append", metavar="KEY=VALUE", help=f"teacher options {sorted(TEACHER_DEFAULTS)}")
+    p.add_argument("--no-finetune", action="store_true", help="bc/dagger: stop after the teacher phase (no RL)")
+    p.add_argument("--control-type", choices=("ee", "joints"), default=None)
+    p.add_argument("--hp", action="append", metavar="KEY=YAML", help="override a hyperparameter")
+    p.add_argument("--hyperparams", default=None, help="another YAML file instead of train/hyperparams/ALGO.yml")
+    p.add_argument("--eval-freq", type=int, default=10_000, help="env steps between validation evaluations")
+    p.add_argument("--eval-episodes", type=int, default=50, help="validation episodes (seeds 20000..)")
+    p.add_argument("--test-episodes", type=int, default=200, help="held-out episodes at the end (seeds 10000..)")
+    p.add_argument("--checkpoint-freq", type=int, default=20_000, help="env steps between checkpoints")
+    p.add_argument("--threads", type=int, default=1, help="torch threads")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True, help="progress bar")
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = parse_args(argv)
+    try:
+        run = Run(args, argv)
+    except TrainError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    try:
+        run.run()
+    except TrainError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
