@@ -70,12 +70,12 @@ from gantry_env.constants import (
     ARM_UPPER,
     DH_A,
     DH_D,
+    HOME_QPOS,
     Q_LOWER,
     Q_UPPER,
     TOOL_LENGTH,
 )
 from gantry_env.errors import GantryValueError
-from gantry_env.mjcf import HOME_QPOS
 
 FloatArray = NDArray[np.float64]
 
@@ -650,6 +650,7 @@ def arm_ik_track(
 _GRID_Q1 = np.linspace(-math.pi, math.pi, 16, endpoint=False)  # joint 1 candidates [rad]
 _GRID_Q3 = np.linspace(-_HALF_PI, _HALF_PI, 13)  # joint 3 candidates [rad]
 _GRID_S = np.linspace(-math.pi, math.pi, 25)  # forearm angle q2 + q3 candidates [rad]
+_STEP_JOINT_WEIGHT = np.array([0.05, 0.05, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0])  # gantry axes are cheap
 _DENSE_Q3 = np.linspace(-_HALF_PI, _HALF_PI, 721)  # 0.25 deg
 _DENSE_S = np.linspace(-math.pi, math.pi, 1441)  # 0.25 deg
 
@@ -817,6 +818,7 @@ def gantry_ik(
     q_posture: ArrayLike | None = None,
     restarts: int = 4,
     rng_seed: int = 0,
+    mode: Literal["global", "local"] = "global",
 ) -> IKResult:
     """Inverse kinematics of all 8 joints: joint values that put the ``tcp`` at ``target`` in the world.
 
@@ -832,6 +834,9 @@ def gantry_ik(
             in the choice of configuration (and gain of the null-space posture term of the fallback).
         q_posture: (8,) posture the arm is drawn to (its gantry entries are unused), default home.
         restarts: random in-range restarts (seeded by ``rng_seed``) if everything else failed.
+        mode: ``"global"`` (default): the closed-form search first. ``"local"``: weighted DLS from
+            ``q0`` first (gantry axes cheap, as in :func:`gantry_ik_step`; no posture term), the global
+            search only if that fails -- for tracking a path point by point, where it keeps the joints continuous.
 
     Returns:
         IKResult with q (8,) within the joint ranges; ``converged`` only if ``fk(q)`` is really within
@@ -856,6 +861,25 @@ def gantry_ik(
         raise GantryValueError(f"posture_weight must be a number >= 0; got {posture_weight!r}") from exc
     if not (math.isfinite(wp) and wp >= 0.0):
         raise GantryValueError(f"posture_weight must be a finite number >= 0; got {posture_weight!r}")
+    if mode not in ("global", "local"):
+        raise GantryValueError(f"mode must be 'global' or 'local'; got {mode!r}")
+    iters = 0
+    if mode == "local":
+        q, iters = _dls_iterate(
+            _gantry_pose_jac,
+            qs,
+            _Q_LO,
+            _Q_HI,
+            p_t,
+            R_t,
+            tol_pos=tol_pos,
+            tol_rot=tol_rot,
+            max_iters=max_iters,
+            joint_weight=_STEP_JOINT_WEIGHT,
+        )
+        res = _gantry_result(q, p_t, R_t, tol_pos, tol_rot, iters)
+        if res.converged:
+            return res
 
     R_goal = R_t
     if R_goal is None:  # position only: try to keep q0's orientation
@@ -864,14 +888,14 @@ def gantry_ik(
     q = _gantry_closed_form(prob, qs, qh, wp, dense=False)
     if q is None:
         q = _gantry_closed_form(prob, qs, qh, wp, dense=True)
-    iters = 0
     if q is not None:
-        res = _gantry_result(q, p_t, R_t, tol_pos, tol_rot, 0)
+        res = _gantry_result(q, p_t, R_t, tol_pos, tol_rot, iters)
         if res.converged:
             return res
-        q, iters = _dls_iterate(
+        q, it = _dls_iterate(
             _gantry_pose_jac, q, _Q_LO, _Q_HI, p_t, R_t, tol_pos=tol_pos, tol_rot=tol_rot, max_iters=max_iters
         )
+        iters += it
         res = _gantry_result(q, p_t, R_t, tol_pos, tol_rot, iters)
         if res.converged:
             return res
@@ -906,7 +930,6 @@ def gantry_ik(
 # ----------------------------------------------------------------------------------------------
 # One control step
 # ----------------------------------------------------------------------------------------------
-_STEP_JOINT_WEIGHT = np.array([0.05, 0.05, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0])  # gantry axes are cheap
 _ARM_MASK = np.array([0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0])
 
 
