@@ -651,6 +651,13 @@ _GRID_Q1 = np.linspace(-math.pi, math.pi, 16, endpoint=False)  # joint 1 candida
 _GRID_Q3 = np.linspace(-_HALF_PI, _HALF_PI, 13)  # joint 3 candidates [rad]
 _GRID_S = np.linspace(-math.pi, math.pi, 25)  # forearm angle q2 + q3 candidates [rad]
 _STEP_JOINT_WEIGHT = np.array([0.05, 0.05, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0])  # gantry axes are cheap
+# World-frame tilts tried, in this order, for position-only gantry targets: 45, 90, 135 deg about
+# +-x and +-y, then 180 deg about x.
+_TILTS = [
+    _exp(np.array(axis) * ang)
+    for ang in (math.pi / 4, math.pi / 2, 3 * math.pi / 4)
+    for axis in ((1.0, 0.0, 0.0), (-1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, -1.0, 0.0))
+] + [_exp(np.array((math.pi, 0.0, 0.0)))]
 _DENSE_Q3 = np.linspace(-_HALF_PI, _HALF_PI, 721)  # 0.25 deg
 _DENSE_S = np.linspace(-math.pi, math.pi, 1441)  # 0.25 deg
 
@@ -824,8 +831,9 @@ def gantry_ik(
 
     Args:
         target: world pose T_world_tcp (4, 4), or world position (3,) [m] of the tcp. For a
-            position target the orientation of ``fk(q0)`` is kept when it can be; otherwise the
-            orientation is left free (DLS on the position alone).
+            position target the orientation of ``fk(q0)`` is kept when it can be, else the first of
+            a few tilts of it (45-180 deg about world x or y) that the closed form can reach; the
+            DLS fallbacks then work on the position alone.
         q0: (8,) start / reference configuration, defaults to home (:data:`Q_HOME`); clipped to the
             ranges. The arm stays as close to it as the target allows.
         tol_pos: [m], tol_rot: [rad] tolerances of the final check with :func:`kinematics.fk`.
@@ -835,8 +843,8 @@ def gantry_ik(
         q_posture: (8,) posture the arm is drawn to (its gantry entries are unused), default home.
         restarts: random in-range restarts (seeded by ``rng_seed``) if everything else failed.
         mode: ``"global"`` (default): the closed-form search first. ``"local"``: weighted DLS from
-            ``q0`` first (gantry axes cheap, as in :func:`gantry_ik_step`; no posture term), the global
-            search only if that fails -- for tracking a path point by point, where it keeps the joints continuous.
+            ``q0`` first (gantry axes cheap, as in :func:`gantry_ik_step`; no posture term), the
+            global search only if that fails -- for tracking a path point by point (fewer jumps).
 
     Returns:
         IKResult with q (8,) within the joint ranges; ``converged`` only if ``fk(q)`` is really within
@@ -881,19 +889,32 @@ def gantry_ik(
         if res.converged:
             return res
 
-    R_goal = R_t
-    if R_goal is None:  # position only: try to keep q0's orientation
-        R_goal = K.fk(qs)[:3, :3]
-    prob = _GantryProblem(p_t, R_goal)
-    q = _gantry_closed_form(prob, qs, qh, wp, dense=False)
-    if q is None:
-        q = _gantry_closed_form(prob, qs, qh, wp, dense=True)
-    if q is not None:
-        res = _gantry_result(q, p_t, R_t, tol_pos, tol_rot, iters)
+    q_cf: FloatArray | None = None  # the closed form's answer
+    if R_t is not None:
+        prob = _GantryProblem(p_t, R_t)
+        q_cf = _gantry_closed_form(prob, qs, qh, wp, dense=False)
+        if q_cf is None:
+            q_cf = _gantry_closed_form(prob, qs, qh, wp, dense=True)
+    else:  # position only: keep q0's orientation if it can be, else the nearest of a few tilts of it
+        R0 = K.fk(qs)[:3, :3]
+        for R_try in [R0] + [R @ R0 for R in _TILTS]:
+            q_cf = _gantry_closed_form(_GantryProblem(p_t, R_try), qs, qh, wp, dense=False)
+            if q_cf is not None:
+                break
+    if q_cf is not None:
+        res = _gantry_result(q_cf, p_t, R_t, tol_pos, tol_rot, iters)
         if res.converged:
             return res
         q, it = _dls_iterate(
-            _gantry_pose_jac, q, _Q_LO, _Q_HI, p_t, R_t, tol_pos=tol_pos, tol_rot=tol_rot, max_iters=max_iters
+            _gantry_pose_jac,
+            q_cf,
+            _Q_LO,
+            _Q_HI,
+            p_t,
+            R_t,
+            tol_pos=tol_pos,
+            tol_rot=tol_rot,
+            max_iters=max_iters,
         )
         iters += it
         res = _gantry_result(q, p_t, R_t, tol_pos, tol_rot, iters)
