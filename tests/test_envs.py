@@ -28,8 +28,12 @@ from gantry_env.tasks import pick_and_place, reach
 CONTROL_TYPES = ("ee", "joints")
 CASES = [(env_id, ct) for env_id in gantry_env.ENV_IDS for ct in CONTROL_TYPES]
 CASE_IDS = [f"{env_id}-{ct}" for env_id, ct in CASES]
-SPARSE_IDS = [i for i in gantry_env.ENV_IDS if gantry_env.registration.ENV_SPECS[i][0]["reward_type"] == "sparse"]
-DENSE_IDS = [i for i in gantry_env.ENV_IDS if gantry_env.registration.ENV_SPECS[i][0]["reward_type"] == "dense"]
+SPARSE_IDS = [
+    i for i in gantry_env.ENV_IDS if gantry_env.registration.ENV_SPECS[i][0]["reward_type"] == "sparse"
+]
+DENSE_IDS = [
+    i for i in gantry_env.ENV_IDS if gantry_env.registration.ENV_SPECS[i][0]["reward_type"] == "dense"
+]
 
 
 def task_of(env_id: str) -> str:
@@ -154,7 +158,9 @@ def test_same_seed_same_actions_same_trajectory(env_id: str, control_type: str) 
     assert_same_obs(o1, o2)
     assert_same_info(i1, i2)
     actions = random_actions(e1.action_space, 40, seed=7)
-    for (ob1, r1, te1, tr1, in1), (ob2, r2, te2, tr2, in2) in zip(rollout(e1, actions), rollout(e2, actions), strict=True):
+    for (ob1, r1, te1, tr1, in1), (ob2, r2, te2, tr2, in2) in zip(
+        rollout(e1, actions), rollout(e2, actions), strict=True
+    ):
         assert_same_obs(ob1, ob2)
         assert r1 == r2 and te1 == te2 and tr1 == tr2
         assert_same_info(in1, in2)
@@ -176,7 +182,9 @@ def test_reset_does_not_depend_on_history(env_id: str, control_type: str) -> Non
     assert_same_state(s_used, s_fresh)
     # and the episodes that follow are the same (no hidden state: warm starts, rate limiters, ...)
     actions = random_actions(used.action_space, 15, seed=4)
-    for (ob1, r1, *_, in1), (ob2, r2, *_, in2) in zip(rollout(used, actions), rollout(fresh, actions), strict=True):
+    for (ob1, r1, *_, in1), (ob2, r2, *_, in2) in zip(
+        rollout(used, actions), rollout(fresh, actions), strict=True
+    ):
         assert_same_obs(ob1, ob2)
         assert r1 == r2
         assert_same_info(in1, in2)
@@ -210,7 +218,9 @@ def test_reset_options_set_exactly(env_id: str, control_type: str) -> None:
     obs, info = env.reset(seed=0, options=opts)
     np.testing.assert_array_equal(obs["desired_goal"], opts["goal"])
     np.testing.assert_array_equal(u.model.site_pos[u.sim.site_target], opts["goal"])
-    np.testing.assert_array_equal(u.data.site_xpos[u.sim.site_target], opts["goal"])  # marker after mj_forward
+    np.testing.assert_array_equal(
+        u.data.site_xpos[u.sim.site_target], opts["goal"]
+    )  # marker after mj_forward
     if "object" in opts:
         np.testing.assert_array_equal(obs["achieved_goal"], opts["object"])
         np.testing.assert_array_equal(u.sim.object_qpos[:3], opts["object"])
@@ -289,7 +299,9 @@ def test_reset_invalid_options_raise_and_leave_state(env_id: str) -> None:
 # --------------------------------------------------------------------------------------------------
 # Rewards
 # --------------------------------------------------------------------------------------------------
-def _collect(env: gymnasium.Env, n: int, seed: int) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]], list[float]]:
+def _collect(
+    env: gymnasium.Env, n: int, seed: int
+) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]], list[float]]:
     """n transitions of the scripted policy with some noise (grasps happen in pick-and-place)."""
     policy = make_scripted_policy(env)
     rng = np.random.default_rng(seed)
@@ -319,7 +331,9 @@ def test_compute_reward_batched_equals_per_sample(env_id: str, control_type: str
     # HER: relabelled goals (achieved goals of other steps, and random ones), infos as an object
     # array (as SB3's HerReplayBuffer passes them) or as a list
     rng = np.random.default_rng(0)
-    relabel = np.concatenate([ag[rng.permutation(n)][: n // 2], dg[: n - n // 2] + rng.normal(0, 0.05, (n - n // 2, 3))])
+    relabel = np.concatenate(
+        [ag[rng.permutation(n)][: n // 2], dg[: n - n // 2] + rng.normal(0, 0.05, (n - n // 2, 3))]
+    )
     relabel[::5] = ag[::5]  # some exact hits: success under any threshold
     info_arr = np.array(infos, dtype=object)
     per_sample = np.array([u.compute_reward(ag[i], relabel[i], infos[i]) for i in range(n)], dtype=np.float64)
@@ -331,10 +345,14 @@ def test_compute_reward_batched_equals_per_sample(env_id: str, control_type: str
     batch_w = env.get_wrapper_attr("compute_reward")(ag, relabel, info_arr)
     np.testing.assert_allclose(batch_w, per_sample, rtol=0, atol=1e-12)
     # two leading batch dimensions
-    batch_2d = np.asarray(u.compute_reward(ag.reshape(2, n // 2, 3), relabel.reshape(2, n // 2, 3), info_arr.reshape(2, n // 2)))
+    batch_2d = np.asarray(
+        u.compute_reward(ag.reshape(2, n // 2, 3), relabel.reshape(2, n // 2, 3), info_arr.reshape(2, n // 2))
+    )
     np.testing.assert_allclose(batch_2d.ravel(), per_sample, rtol=0, atol=1e-12)
     if task_of(env_id) == "pick_and_place":
-        assert any(i["grasped"] for i in infos), "the scripted rollout never grasped: the test covers too little"
+        assert any(i["grasped"] for i in infos), (
+            "the scripted rollout never grasped: the test covers too little"
+        )
 
 
 @pytest.mark.parametrize("env_id", SPARSE_IDS)
@@ -389,7 +407,9 @@ def test_dense_reward_is_sum_of_terms(env_id: str, control_type: str) -> None:
 def test_dense_weights_scale_terms() -> None:
     """Each ``<term>_weight`` argument scales exactly its term."""
     base = gymnasium.make("GantryPickAndPlaceDense-v0")
-    scaled = gymnasium.make("GantryPickAndPlaceDense-v0", reach_weight=2.0, place_weight=0.5, grasp_weight=0.0)
+    scaled = gymnasium.make(
+        "GantryPickAndPlaceDense-v0", reach_weight=2.0, place_weight=0.5, grasp_weight=0.0
+    )
     _, _, i_base, _ = _collect(base, 90, seed=4)
     _, _, i_scaled, _ = _collect(scaled, 90, seed=4)
     for a, b in zip(i_base, i_scaled, strict=True):
@@ -418,7 +438,14 @@ def test_non_finite_and_misshapen_actions_raise_and_leave_state(env_id: str, con
             a = np.zeros(n)
             a[i] = value
             bad.append(a)
-    bad += [np.zeros(n - 1), np.zeros(n + 1), np.zeros((1, n)), np.zeros(()), np.zeros(13 - n), [0.0] * (n + 1)]
+    bad += [
+        np.zeros(n - 1),
+        np.zeros(n + 1),
+        np.zeros((1, n)),
+        np.zeros(()),
+        np.zeros(13 - n),
+        [0.0] * (n + 1),
+    ]
     for a in bad:
         before = sim_state(env)
         with pytest.raises(ValueError, match="action"):
@@ -454,7 +481,10 @@ def test_out_of_range_actions_are_clipped(env_id: str, control_type: str) -> Non
         ({"task": "stack"}, ["reach", "pick_and_place"]),
         ({"render_mode": "window"}, ["rgb_array", "depth_array"]),
         ({"task": "reach", "grasp_weight": 1.0}, ["distance_weight"]),
-        ({"task": "pick_and_place", "distance_weight": 1.0}, ["reach_weight", "grasp_weight", "lift_weight", "carry_weight", "place_weight"]),
+        (
+            {"task": "pick_and_place", "distance_weight": 1.0},
+            ["reach_weight", "grasp_weight", "lift_weight", "carry_weight", "place_weight"],
+        ),
         ({"task": "reach", "speed": 2.0}, ["distance_weight"]),
         ({"distance_threshold": -0.05}, []),
         ({"distance_threshold": float("nan")}, []),
@@ -482,7 +512,9 @@ def test_invalid_arguments_through_make() -> None:
 W, H = 160, 120
 
 
-def _project(model: mujoco.MjModel, data: mujoco.MjData, cam_id: int, p_world: np.ndarray, width: int, height: int) -> np.ndarray:
+def _project(
+    model: mujoco.MjModel, data: mujoco.MjData, cam_id: int, p_world: np.ndarray, width: int, height: int
+) -> np.ndarray:
     """(N, 3) world points -> (N, 3) pixel (u, v) and depth [m] in camera ``cam_id``."""
     R_world_cam = data.cam_xmat[cam_id].reshape(3, 3)  # MuJoCo cameras look along -z, y up
     p_cam = (p_world - data.cam_xpos[cam_id]) @ R_world_cam  # (N, 3)
@@ -531,7 +563,7 @@ def test_render_depth_array() -> None:
     near, far = m.vis.map.znear * m.stat.extent, m.vis.map.zfar * m.stat.extent
     depth = near / (1.0 - z_buffer * (1.0 - near / far))  # (H, W) [m]
     cam = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, C.CAMERA_OVERVIEW)
-    (uo, vo, d_origin), = _project(m, d, cam, np.zeros((1, 3)), W, H)
+    ((uo, vo, d_origin),) = _project(m, d, cam, np.zeros((1, 3)), W, H)
     assert 0 <= uo < W and 0 <= vo < H
     at_origin = depth[int(vo), int(uo)]
     assert 0.5 * d_origin < at_origin <= d_origin + 0.02, (at_origin, d_origin)
@@ -550,7 +582,9 @@ def test_default_camera_shows_whole_gantry() -> None:
     geoms = [g for g in range(m.ngeom) if m.geom_type[g] != mujoco.mjtGeom.mjGEOM_PLANE]
     pts = [d.geom_xpos[geoms]]
     hx, hy = C.RUNWAY_LENGTH / 2, C.GIRDER_LENGTH / 2 + C.BEAM_SIZE / 2
-    pts.append(np.array([[sx * hx, sy * hy, z] for sx in (-1, 1) for sy in (-1, 1) for z in (0.0, C.FRAME_HEIGHT)]))
+    pts.append(
+        np.array([[sx * hx, sy * hy, z] for sx in (-1, 1) for sy in (-1, 1) for z in (0.0, C.FRAME_HEIGHT)])
+    )
     # and the gantry moved to the corners of its travel
     uvd = _project(m, d, cam, np.concatenate(pts), W, H)
     for gx in C.GIRDER_X_RANGE:
@@ -561,8 +595,12 @@ def test_default_camera_shows_whole_gantry() -> None:
             mujoco.mj_forward(m, d)
             uvd = np.concatenate([uvd, _project(m, d, cam, d.geom_xpos[geoms], W, H)])
     assert (uvd[:, 2] > 0).all(), "a point is behind the camera"
-    assert (uvd[:, 0] >= 0).all() and (uvd[:, 0] < W).all(), f"u outside 0..{W}: {uvd[:, 0].min():.1f} .. {uvd[:, 0].max():.1f}"
-    assert (uvd[:, 1] >= 0).all() and (uvd[:, 1] < H).all(), f"v outside 0..{H}: {uvd[:, 1].min():.1f} .. {uvd[:, 1].max():.1f}"
+    assert (uvd[:, 0] >= 0).all() and (uvd[:, 0] < W).all(), (
+        f"u outside 0..{W}: {uvd[:, 0].min():.1f} .. {uvd[:, 0].max():.1f}"
+    )
+    assert (uvd[:, 1] >= 0).all() and (uvd[:, 1] < H).all(), (
+        f"v outside 0..{H}: {uvd[:, 1].min():.1f} .. {uvd[:, 1].max():.1f}"
+    )
     env.close()
 
 
@@ -599,7 +637,9 @@ def test_pickle_round_trip_steps_identically(env_id: str, control_type: str) -> 
     assert u.sim.data is u.data and u.sim.model is u.model, "the clone's accessors point at another MjData"
     assert_same_state(sim_state(env), sim_state(clone))
     actions = random_actions(env.action_space, 20, seed=2)
-    for (ob1, r1, *_, i1), (ob2, r2, *_, i2) in zip(rollout(env, actions), rollout(clone, actions), strict=True):
+    for (ob1, r1, *_, i1), (ob2, r2, *_, i2) in zip(
+        rollout(env, actions), rollout(clone, actions), strict=True
+    ):
         assert_same_obs(ob1, ob2)
         assert r1 == r2
         assert_same_info(i1, i2)
@@ -633,7 +673,9 @@ def test_sb3_subproc_vec_env(env_id: str) -> None:
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    venv = make_vec_env(env_id, n_envs=2, seed=0, vec_env_cls=SubprocVecEnv, vec_env_kwargs={"start_method": "fork"})
+    venv = make_vec_env(
+        env_id, n_envs=2, seed=0, vec_env_cls=SubprocVecEnv, vec_env_kwargs={"start_method": "fork"}
+    )
     try:
         obs = venv.reset()
         assert obs["observation"].shape[0] == 2
@@ -641,7 +683,9 @@ def test_sb3_subproc_vec_env(env_id: str) -> None:
             obs, rew, done, infos = venv.step(np.stack([venv.action_space.sample() for _ in range(2)]))
         assert rew.shape == (2,) and len(infos) == 2
         # what HER does through a vector env
-        r = venv.env_method("compute_reward", obs["achieved_goal"], obs["desired_goal"], np.array(infos), indices=[0])[0]
+        r = venv.env_method(
+            "compute_reward", obs["achieved_goal"], obs["desired_goal"], np.array(infos), indices=[0]
+        )[0]
         np.testing.assert_allclose(r, rew, atol=1e-12)
     finally:
         venv.close()
