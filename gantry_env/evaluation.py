@@ -169,6 +169,7 @@ class EvalResult:
     wall_time_s: float
     steps_per_s: float
     video: str | None = None
+    env_kwargs: dict[str, Any] = field(default_factory=dict)  # given to gym.make besides control_type
     episode_results: list[EpisodeResult] = field(default_factory=list)
 
     @classmethod
@@ -183,6 +184,7 @@ class EvalResult:
         max_episode_steps: int,
         wall_time_s: float,
         video: str | None = None,
+        env_kwargs: Mapping[str, Any] | None = None,
     ) -> EvalResult:
         n = len(episodes)
         if n == 0:
@@ -213,6 +215,7 @@ class EvalResult:
             wall_time_s=float(wall_time_s),
             steps_per_s=float(total_steps / wall_time_s) if wall_time_s > 0 else float("inf"),
             video=video,
+            env_kwargs=dict(env_kwargs or {}),
             episode_results=list(episodes),
         )
 
@@ -592,7 +595,7 @@ def evaluate_policy(
     policy: Any,
     episodes: int = 100,
     seed: int = 0,
-    control_type: str = "ee",
+    control_type: str | None = None,
     video: str | os.PathLike[str] | None = None,
     *,
     algo: str | None = None,
@@ -608,13 +611,23 @@ def evaluate_policy(
     with SB3 ``predict`` or a callable obs -> action. ``video``: write the first episode there (MP4,
     or GIF without ffmpeg; the path written is ``result.video``). ``env_kwargs`` go to ``gym.make``
     (e.g. ``reward_type``, ``distance_threshold``); ``max_episode_steps`` overrides the registered
-    limit. A model whose spaces do not fit the env raises GantryValueError before any episode runs.
+    limit. ``control_type`` (default: ``env_kwargs["control_type"]`` if there, else ``"ee"``) must
+    agree with ``env_kwargs``'s. A model whose spaces do not fit the env raises GantryValueError
+    before any episode runs.
     """
     if not (isinstance(episodes, int | np.integer) and episodes >= 1):
         raise GantryValueError(f"episodes must be a positive integer; got {episodes!r}")
     if not isinstance(seed, int | np.integer):
         raise GantryValueError(f"seed must be an integer; got {seed!r}")
     check_env_id(env_id)
+    env_kwargs = dict(env_kwargs or {})
+    ct_kw = env_kwargs.pop("control_type", None)
+    if control_type is None:
+        control_type = ct_kw if ct_kw is not None else "ee"
+    elif ct_kw is not None and ct_kw != control_type:
+        raise GantryValueError(
+            f"control_type={control_type!r} contradicts env_kwargs['control_type']={ct_kw!r}"
+        )
     check_control_type(control_type)
     name = describe_policy(policy)
     env = make_env(
@@ -723,6 +736,7 @@ def evaluate_policy(
         max_episode_steps=limit,
         wall_time_s=wall,
         video=video_path,
+        env_kwargs=env_kwargs,
     )
     if not keep_episodes:
         result.episode_results = []

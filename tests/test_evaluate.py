@@ -47,6 +47,7 @@ RESULT_KEYS = {
     "wall_time_s",
     "steps_per_s",
     "video",
+    "env_kwargs",
     "episode_results",
 }
 
@@ -71,7 +72,9 @@ def _save_model(algo: str, env_id: str, control_type: str, path: Path, sidecar: 
     model.save(path)
     env.close()
     if sidecar:
-        path.with_suffix(".json").write_text(json.dumps({"env_id": env_id, "control_type": control_type}))
+        side = {"algo": algo, "env_id": env_id, "control_type": control_type}
+        side["env_kwargs"] = {"control_type": control_type, "distance_threshold": 0.5}
+        path.with_suffix(".json").write_text(json.dumps(side))
     return path
 
 
@@ -216,6 +219,10 @@ def test_library_rejects_bad_arguments(tmp_path: Path) -> None:
         ev.evaluate_policy(REACH, "scripted", episodes=0)
     with pytest.raises(GantryValueError, match="policy must be"):
         ev.evaluate_policy(REACH, 42, episodes=1)
+    with pytest.raises(GantryValueError, match="contradicts"):
+        ev.evaluate_policy(
+            REACH, "scripted", episodes=1, control_type="ee", env_kwargs={"control_type": "joints"}
+        )
     with pytest.raises(GantryAssetError, match="not found"):
         ev.evaluate_policy(REACH, tmp_path / "missing.zip", episodes=1)
 
@@ -261,6 +268,7 @@ def test_cli_evaluates_a_model_with_its_sidecar(models: dict[str, Path], tmp_pat
     assert d["env_id"] == REACH and d["control_type"] == "joints" and d["policy"].endswith("(sac)")
     assert d["episodes"] == 2 and len(d["episode_results"]) == 2
     assert out.with_suffix(".md").read_text() == capsys.readouterr().out
+    assert d["env_kwargs"] == {"distance_threshold": 0.5}  # the sidecar's, control_type apart
 
 
 # --------------------------------------------------------------------------------------------------

@@ -5,9 +5,10 @@
     python -m train.evaluate --policy runs/sac_reach/best_model.zip --episodes 100 --out eval.json \\
         --video eval.mp4
 
-``--policy PATH``: the algorithm is read from the zip (``--algo`` where it cannot be told); the env id
-and control type from ``PATH`` with suffix ``.json`` (written by the training script) if it is
-there, else ``--env`` / ``--control-type`` (default ee). Episode i starts from ``reset(seed=S + i)``.
+``--policy PATH``: the algorithm is read from the zip (else ``--algo``, else the sidecar's ``algo``);
+the env id, its ``env_kwargs`` and the control type from the sidecar ``PATH`` with suffix ``.json``
+(``policy.json`` beside ``policy.zip``, written by ``train.train``) if it is there, else ``--env`` /
+``--control-type`` (default ee). Episode i starts from ``reset(seed=S + i)``.
 Writes ``--out`` (JSON) and the Markdown table beside it (``.md``), both atomically, and prints the
 table. Bad input (unknown env id, missing or corrupt model, spaces that do not match the env): one
 line on stderr, exit code 1 (2 for bad command-line syntax), no output file.
@@ -85,6 +86,8 @@ def run(args: argparse.Namespace) -> int:
 
     control_type = args.control_type
     env_id = args.env
+    algo = args.algo
+    env_kwargs: dict[str, object] = {}
     policy: str | Path = args.policy
     if args.policy != "scripted":
         path = ev.resolve_model_path(args.policy)  # GantryAssetError if missing
@@ -96,7 +99,11 @@ def run(args: argparse.Namespace) -> int:
                 f"--control-type {control_type} contradicts {side_path} (control_type={side_ct!r})"
             )
         control_type = control_type or side_ct
-        env_id = env_id or side.get("env_id")
+        side_env = side.get("env_id")
+        if env_id is None or env_id == side_env:  # the env it was trained on: with its env_kwargs
+            env_id = side_env
+            env_kwargs = {k: v for k, v in (side.get("env_kwargs") or {}).items() if k != "control_type"}
+        algo = algo or side.get("algo")
         policy = path
     if env_id is None:
         raise GantryValueError("--env is required (no sidecar JSON beside the model gives env_id)")
@@ -112,7 +119,8 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         control_type=control_type or "ee",
         video=args.video,
-        algo=args.algo,
+        algo=algo,
+        env_kwargs=env_kwargs,
         max_episode_steps=args.max_steps,
         video_size=_video_size(args.video_size),
         progress=not args.quiet and args.episodes >= PROGRESS_MIN_EPISODES,
