@@ -461,7 +461,18 @@ class Run:
         """policy.zip (no replay buffer) + policy.json with the command and a held-out evaluation."""
         path = self.out / "policy.zip"
         tmp = self.out / "policy.tmp.zip"
-        model.save(tmp)
+        # saved with a plain DictReplayBuffer class so that ALGO.load(path) works without an env
+        # (HER needs one at load time); the checkpoints keep HER for --resume
+        rb_cls, rb_kw = getattr(model, "replay_buffer_class", None), getattr(model, "replay_buffer_kwargs", None)
+        if rb_cls is not None:
+            from stable_baselines3.common.buffers import DictReplayBuffer
+
+            model.replay_buffer_class, model.replay_buffer_kwargs = DictReplayBuffer, {}
+        try:
+            model.save(tmp)
+        finally:
+            if rb_cls is not None:
+                model.replay_buffer_class, model.replay_buffer_kwargs = rb_cls, rb_kw
         os.replace(tmp, path)
         test = evaluate(model, self.args.env, self.env_kwargs, self.args.test_episodes, TEST_SEED0)
         last = self.curve[-1] if self.curve else {}

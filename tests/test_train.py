@@ -1,0 +1,143 @@
+"""Smoke tests of train.train (tiny nets, a few hundred steps): train, save, load, resume, evaluate,
+the teacher options, and the one-line errors on bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+pytest.importorskip("sb3_contrib")
+
+from train import train as T  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ["--hp", "policy_kwargs={net_arch: [16]}", "--eval-episodes", "1", "--test-episodes", "1", "--no-progress"]
+OFF_POLICY_TINY = ["--hp", "learning_starts=210", "--hp", "batch_size=32", "--hp", "buffer_size=2000"]
+PPO_TINY = ["--hp", "n_steps=64", "--hp", "batch_size=64", "--hp", "n_epochs=1", "--hp", "n_envs=2"]
+TEACHER_TINY = [
+    "--teacher-opt", "demo_episodes=2", "--teacher-opt", "bc_updates=20", "--teacher-opt", "dagger_iterations=1",
+    "--teacher-opt", "dagger_episodes=1", "--teacher-opt", "dagger_updates=10",
+]  # fmt: skip
+
+
+def _args(algo: str, env: str, steps: int, out: Path, *extra: str) -> list[str]:
+    tiny = TINY + (PPO_TINY if algo == "ppo" else OFF_POLICY_TINY)
+    return ["--algo", algo, "--env", env, "--timesteps", str(steps), "--out", str(out), "--eval-freq", "10000",
+            "--checkpoint-freq", "150", *tiny, *extra]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("algo", "env_id"),
+    [
+        ("sac", "GantryReach-v0"),
+        ("sac", "GantryPickAndPlace-v0"),
+        ("tqc", "GantryReach-v0"),
+        ("tqc", "GantryPickAndPlace-v0"),
+        ("ppo", "GantryReachDense-v0"),
+        ("ppo", "GantryPickAndPlaceDense-v0"),
+    ],
+)
+def test_train_save_load_resume(tmp_path: Path, algo: str, env_id: str) -> None:
+    out = tmp_path / "run"
+    assert T.main(_args(algo, env_id, 300, out)) == 0
+    meta = json.loads((out / "policy.json").read_text())
+    assert meta["env_id"] == env_id and meta["control_type"] == "ee" and meta["algo"] == algo
+    assert meta["env_steps_used"] >= 300
+    assert 0.0 <= meta["evaluation"]["success_rate"] <= 1.0
+    state = json.loads((out / "checkpoints" / "state.json").read_text())
+    assert (out / "checkpoints" / state["model"]).exists()
+    if algo != "ppo":
+        assert (out / "checkpoints" / state["replay_buffer"]).exists()
+    # the saved policy loads and acts alone
+    cls = T.algo_class(algo)
+    model = cls.load(out / "policy.zip", device="cpu")
+    import gymnasium as gym
+
+    env = gym.make(env_id)
+    obs, _ = env.reset(seed=0)
+    a, _ = model.predict(obs, deterministic=True)
+    assert a.shape == env.action_space.shape and np.all(np.abs(a) <= 1.0 + 1e-6)
+    # resume continues the step count (and the replay buffer)
+    n_before = state["num_timesteps"]
+    assert T.main(_args(algo, env_id, 500, out, "--resume")) == 0
+    state2 = json.loads((out / "checkpoints" / "state.json").read_text())
+    assert state2["num_timesteps"] >= 500 > n_before
+    if algo != "ppo":
+        model2 = cls.load(out / "checkpoints" / state2["model"], env=gym.make(env_id), device="cpu")  # HER needs the env
+        model2.load_replay_buffer(out / "checkpoints" / state2["replay_buffer"])
+        assert model2.replay_buffer.size() * model2.replay_buffer.n_envs >= 400  # old + new transitions
+
+
+@pytest.mark.parametrize("mode", ["demos", "bc", "dagger"])
+def test_teacher_tiny_budget(tmp_path: Path, mode: str) -> None:
+    out = tmp_path / mode
+    assert T.main(_args("sac", "GantryPickAndPlace-v0", 700, out, "--teacher", mode, *TEACHER_TINY)) == 0
+    meta = json.loads((out / "policy.json").read_text())
+    assert 0 < meta["teacher_env_steps"] <= meta["env_steps_used"] <= 700  # the teacher's steps count
+    curve = json.loads((out / "curve.json").read_text())
+    if mode == "dagger":
+        assert any(r["phase"].startswith("dagger") for r in curve)
+
+
+def test_bc_learns_the_teacher_on_reach(tmp_path: Path) -> None:
+    """BC must actually fit the teacher: the cloned actor's error on teacher labels drops a lot."""
+    import gymnasium as gym
+    from stable_baselines3 import SAC, HerReplayBuffer
+
+    from train import teacher
+
+    env = gym.make("GantryReach-v0")
+    data = teacher.rollout(env, 10, hold_steps=3, seed=0)
+    assert data.n_steps == len(data.labels) and np.mean(data.successes) == 1.0
+    model = SAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer, policy_kwargs={"net_arch": [64, 64]},
+                buffer_size=1000, device="cpu", seed=0)  # fmt: skip
+    loss0 = teacher.bc_train(model, data, n_updates=1, seed=0)[0]
+    loss1 = teacher.bc_train(model, data, n_updates=400, seed=0)[0]
+    assert loss1 < 0.3 * loss0
+
+
+def test_no_finetune_stops_after_teacher(tmp_path: Path) -> None:
+    out = tmp_path / "nf"
+    args = _args("sac", "GantryReach-v0", 5000, out, "--teacher", "bc", "--no-finetune", *TEACHER_TINY)
+    assert T.main(args) == 0
+    meta = json.loads((out / "policy.json").read_text())
+    assert meta["env_steps_used"] == meta["teacher_env_steps"] < 5000
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--algo", "a2c", "--env", "GantryReach-v0"], "unknown --algo"),
+        (["--algo", "sac", "--env", "GantryFoo-v0"], "unknown --env"),
+        (["--algo", "sac", "--env", "GantryReach-v0", "--hp", "n_epochs=3"], "takes no argument"),
+        (["--algo", "ppo", "--env", "GantryReach-v0", "--hp", "buffer_size=10"], "takes no argument"),
+        (["--algo", "sac", "--env", "GantryReach-v0", "--teacher", "oracle"], "unknown --teacher"),
+    ],
+)
+def test_bad_input_one_line_error(tmp_path: Path, extra: list[str], message: str) -> None:
+    out = tmp_path / "bad"
+    cmd = [sys.executable, "-m", "train.train", "--timesteps", "100", "--out", str(out), *extra]
+    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0
+    lines = [ln for ln in r.stderr.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error:") and message in lines[0], r.stderr
+    assert not (out / "checkpoints").exists()  # nothing trained
+
+
+def test_bad_yaml_key_in_file(tmp_path: Path) -> None:
+    bad = tmp_path / "sac.yml"
+    bad.write_text("GantryReach-v0:\n  policy: MultiInputPolicy\n  learning_rat: 0.001\n")
+    with pytest.raises(T.TrainError, match="learning_rat"):
+        T.load_hyperparams("sac", "GantryReach-v0", path=bad)
+
+
+def test_existing_run_needs_resume(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    assert T.main(_args("sac", "GantryReach-v0", 160, out)) == 0
+    assert T.main(_args("sac", "GantryReach-v0", 160, out)) == 2
