@@ -119,43 +119,31 @@ def evaluate(model: Any, env_id: str, env_kwargs: dict[str, Any], n_episodes: in
     """
     try:
         from gantry_env.evaluation import evaluate_policy  # the shared evaluation tool
-    except ImportError:
-        evaluate_policy = None
-    if evaluate_policy is not None:
-        try:
-            return _call_shared_evaluation(evaluate_policy, model, env_id, env_kwargs, n_episodes, seed0)
-        except TypeError:
-            pass  # a signature this adapter doesn't know: fall back to the loop below
-    return evaluate_loop(model, env_id, env_kwargs, n_episodes, seed0)
+    except ImportError:  # pragma: no cover - the tool is part of the package
+        return evaluate_loop(model, env_id, env_kwargs, n_episodes, seed0)
+    kw = dict(env_kwargs)
+    ct = kw.pop("control_type", "ee")
+    r = evaluate_policy(env_id, model, episodes=n_episodes, seed=seed0, control_type=ct, env_kwargs=kw, keep_episodes=False)
+    return flat_result(r)
 
 
-def _call_shared_evaluation(fn: Any, model: Any, env_id: str, env_kwargs: dict[str, Any], n: int, seed0: int) -> dict[str, float]:
-    params = inspect.signature(fn).parameters
-    kw: dict[str, Any] = {}
-    seeds = list(range(seed0, seed0 + n))
-    for name in params:
-        if name in ("env_id", "env"):
-            kw[name] = env_id
-        elif name in ("seeds",):
-            kw[name] = seeds
-        elif name in ("n_episodes", "episodes"):
-            kw[name] = n
-        elif name in ("seed", "seed0", "first_seed"):
-            kw[name] = seed0
-        elif name in ("env_kwargs",):
-            kw[name] = env_kwargs
-        elif name in ("control_type",) and "control_type" in env_kwargs:
-            kw[name] = env_kwargs["control_type"]
-        elif name in ("deterministic",):
-            kw[name] = True
-    first = next(iter(params))
-    out = fn(model, **{k: v for k, v in kw.items() if k != first})
-    res = out if isinstance(out, dict) else getattr(out, "__dict__", None) or {}
-    if hasattr(out, "summary"):
-        res = out.summary() if callable(out.summary) else out.summary
-    if "success_rate" not in res:
-        raise TypeError("no success_rate in the shared evaluation's result")
-    return {k: float(v) for k, v in res.items() if isinstance(v, int | float | np.floating | np.integer)}
+def flat_result(r: Any) -> dict[str, float]:
+    """The headline numbers of an ``EvalResult`` as a flat dict (NaN where undefined)."""
+
+    def num(x: Any) -> float:
+        return float("nan") if x is None else float(x)
+
+    return {
+        "success_rate": float(r.success_rate),
+        "success_rate_ci95_low": float(r.success_rate_ci95[0]),
+        "success_rate_ci95_high": float(r.success_rate_ci95[1]),
+        "success_any_rate": float(r.success_any_rate),
+        "steps_to_success": num(r.steps_to_success.get("median")),
+        "final_distance": num(r.final_distance.get("mean")),
+        "path_length": num(r.tcp_path_length.get("mean")),
+        "action_change": float(r.action_smoothness),
+        "n_episodes": float(r.episodes),
+    }
 
 
 def evaluate_loop(model: Any, env_id: str, env_kwargs: dict[str, Any], n_episodes: int, seed0: int) -> dict[str, float]:
