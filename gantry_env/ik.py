@@ -118,6 +118,8 @@ _W_ROT = 0.1  # [m/rad] rotation rows of the task are scaled by this (a 0.1 m le
 _LAMBDA0 = 1e-3  # [m] base damping of DLS (weighted task units)
 _MAX_DQ = 0.4  # [rad] or [m] largest joint step of one DLS iteration
 _FLIP = np.array([1.0, -1.0, -1.0])  # R_WORLD_ARMBASE = diag(_FLIP)
+_EYE3 = np.eye(3)
+_EYE6 = np.eye(6)
 
 
 @dataclass(frozen=True)
@@ -160,11 +162,12 @@ def _as_vector(x: ArrayLike, n: int, name: str, what: str) -> FloatArray:
 
 def _check_rotation(R: FloatArray, name: str) -> FloatArray:
     """R (3, 3) if it is a rotation within 1e-6; re-orthonormalised (SVD) when off by more than 1e-12."""
-    dev = float(np.abs(R.T @ R - np.eye(3)).max())
-    if dev > 1e-6 or np.linalg.det(R) <= 0.0:
+    dev = float(np.abs(R.T @ R - _EYE3).max())
+    det = float(R[0] @ np.cross(R[1], R[2])) if dev <= 1e-6 else float(np.linalg.det(R))
+    if dev > 1e-6 or det <= 0.0:
         raise GantryValueError(
             f"{name} must be a rotation matrix (orthonormal within 1e-6, det +1); "
-            f"got max|R^T R - I| = {dev:.3g}, det = {np.linalg.det(R):.6g}"
+            f"got max|R^T R - I| = {dev:.3g}, det = {det:.6g}"
         )
     if dev > 1e-12:
         u, _, vt = np.linalg.svd(R)
@@ -952,6 +955,7 @@ def gantry_ik(
 # One control step
 # ----------------------------------------------------------------------------------------------
 _ARM_MASK = np.array([0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+_STEP_W_INV = 1.0 / _STEP_JOINT_WEIGHT
 
 
 def gantry_ik_step(
@@ -999,14 +1003,14 @@ def gantry_ik_step(
             raise GantryValueError(f"R_des must have shape (3, 3); got {R_d.shape}")
     if not (np.isfinite(qc).all() and np.isfinite(p_d).all() and np.isfinite(R_d).all()):
         raise GantryValueError("gantry_ik_step: q, p_des and R_des must be finite (got NaN or inf)")
-    if R_des is not None:
+    if R_des is not None and R_des is not R_WORLD_TCP_DOWN:
         R_d = _check_rotation(R_d, "R_des")
     qp = Q_HOME if q_posture is None else _as_vector(q_posture, 8, "q_posture", "joint values")
     n_it = _check_int(iterations, "iterations", 1)
     qc = np.clip(qc, _Q_LO, _Q_HI)
     lam2 = float(damping) ** 2
-    w_inv = 1.0 / _STEP_JOINT_WEIGHT
-    eye6 = np.eye(6)
+    rhs = np.empty((6, 9))
+    w_inv = _STEP_W_INV
     for _ in range(n_it):
         T, J = K.fk_and_jacobian(qc)
         e = np.empty(6)
@@ -1020,7 +1024,9 @@ def gantry_ik_step(
         e[3:] = _W_ROT * w
         J[3:] *= _W_ROT
         JW = J * w_inv  # (6, 8)
-        sol = np.linalg.solve(JW @ J.T + lam2 * eye6, np.column_stack((e, J)))  # (6, 9)
+        rhs[:, 0] = e
+        rhs[:, 1:] = J
+        sol = np.linalg.solve(JW @ J.T + lam2 * _EYE6, rhs)  # (6, 9)
         z = posture_gain * (qp - qc) * _ARM_MASK
         dq = JW.T @ (sol[:, 0] - sol[:, 1:] @ z) + z
         big = float(np.abs(dq[2:]).max())
