@@ -193,15 +193,17 @@ def gantry_xml() -> str:
       <default class="visual">
         <geom type="box" contype="0" conaffinity="0" group="2"/>
       </default>
-      <!-- Contact bits: 1 = the world (floor, box, the static frame), 2 = the robot's moving parts.
-           Moving parts touch the world, not one another (no self-collision). -->
+      <!-- Contact bits: 1 = the world (floor, box), 2 = the robot's moving parts, 4 = the frame's posts.
+           Moving parts touch the world, not one another (no self-collision). The posts stop the
+           box only: an arm driven into a post by the 2 kN girder drive would be crushed past its
+           joint limits (soft constraints), which no controller here would allow on a real machine. -->
       <default class="collision">
         <geom group="3" contype="2" conaffinity="1" condim="3" friction="1 0.005 0.0001" material="collision"/>
         <default class="pad">
           <geom type="box" condim="4" friction="{_v(PAD_FRICTION)}" solref="{_v(PAD_SOLREF)}" priority="1"/>
         </default>
         <default class="collision_frame">
-          <geom contype="1" conaffinity="2"/>
+          <geom contype="4" conaffinity="1"/>
         </default>
       </default>
 {axis_defaults}

@@ -41,6 +41,7 @@ _ROT_GAIN = 0.1  # [m/rad]
 _DAMPING = 1e-4  # lambda^2 of the damped least squares
 _POSTURE_GAIN = 0.1  # share of the arm's distance to home removed per step, in the null space
 _ARM = slice(2, 8)
+TARGET_MARGIN = np.array([0.005, 0.005, 0.03, 0.03, 0.03, 0.03, 0.03, 0.03])  # (8,) [m, m, rad x 6]
 
 
 def rotation_error(R: FloatArray, R_des: FloatArray) -> FloatArray:
@@ -116,8 +117,11 @@ class GantryRobot:
         T_home, _ = kinematics.fk_and_jacobian(self.q_home)
         self.R_down = T_home[:3, :3].copy()  # (3, 3) gripper pointing down: the home orientation
         self.dq_max = C.VELOCITY_LIMIT * C.CONTROL_DT  # (8,) [m, rad] per control step
-        self.q_low = np.asarray(C.Q_LOWER).copy()
-        self.q_high = np.asarray(C.Q_UPPER).copy()
+        # Targets stay TARGET_MARGIN inside the joint ranges: a servo braking from full speed at a
+        # range end overshoots its target by up to ~0.015 rad (random-action fuzz), and the joint
+        # itself must stay inside its range.
+        self.q_low = np.asarray(C.Q_LOWER) + TARGET_MARGIN
+        self.q_high = np.asarray(C.Q_UPPER) - TARGET_MARGIN
         self.finger_step = C.GRIPPER_VELOCITY_LIMIT * C.CONTROL_DT  # [m] per control step
         self.finger_low, self.finger_high = C.FINGER_RANGE
         self.ws_low = np.asarray(C.TCP_WORKSPACE_LOW)
@@ -138,7 +142,7 @@ class GantryRobot:
             np.multiply(action[:3], C.MAX_EE_STEP, out=p_des)
             p_des += T_ref[:3, 3]
             np.minimum(np.maximum(p_des, self.ws_low, out=p_des), self.ws_high, out=p_des)
-            dq = differential_ik_step(q_ref, T_ref, J_ref, p_des, self.R_down, self.q_home)
+            dq = differential_ik_step(q_ref, T_ref, J_ref, p_des, self.R_down, self.q_home, self.q_low, self.q_high)
         else:
             dq = action[:8] * self.dq_max
         # rate limit (keeping the direction of the step), then the joint ranges
