@@ -141,3 +141,18 @@ def test_existing_run_needs_resume(tmp_path: Path) -> None:
     out = tmp_path / "run"
     assert T.main(_args("sac", "GantryReach-v0", 160, out)) == 0
     assert T.main(_args("sac", "GantryReach-v0", 160, out)) == 2
+
+
+def test_compare_writes_table_chart_curves(tmp_path: Path) -> None:
+    from train import compare
+
+    runs = tmp_path / "runs"
+    assert T.main(_args("sac", "GantryReach-v0", 250, runs / "reach_tiny")) == 0
+    out = tmp_path / "cmp"
+    assert compare.main(["--runs", str(runs), "--episodes", "2", "--out", str(out), "--results", str(out / "t.json")]) == 0
+    rows = json.loads((out / "comparison.json").read_text())
+    assert [r["policy"] for r in rows] == ["scripted IK", "reach_tiny"]
+    assert rows[0]["success_rate"] == 1.0  # the scripted controller solves reach
+    assert "| GantryReach-v0 | reach_tiny |" in (out / "comparison.md").read_text()
+    for png in ("success.png", "curves.png"):
+        assert (out / png).read_bytes()[:4] == b"\x89PNG"

@@ -1,0 +1,209 @@
+"""Compare the scripted controller and every trained policy on the same held-out seeds.
+
+    python -m train.compare                      # runs/*/policy.zip, 200 episodes, seeds 10000..10199
+    python -m train.compare --episodes 50 --out runs/compare
+
+For each env id that has trained policies (``runs/NAME/policy.zip`` + ``policy.json``), the scripted
+Jacobian-IK controller and each policy run through ``gantry_env.evaluation.evaluate_policy`` on
+seeds ``--seed .. --seed + episodes - 1`` (never used in training: training uses the env's own
+seeding, validation 20000..). Writes ``comparison.md`` (table), ``comparison.json``, ``success.png``
+(bar chart with 95% intervals) and ``curves.png`` (learning curves from each run's curve.json:
+success vs env steps, teacher steps included) under ``--out``; and ``benchmarks/results/training.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+
+from gantry_env.evaluation import evaluate_policy, load_sb3_model, write_atomic  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def find_runs(runs_dir: Path, names: list[str] | None = None) -> list[tuple[Path, dict[str, Any]]]:
+    out = []
+    for meta_path in sorted(runs_dir.glob("*/policy.json")):
+        if names and meta_path.parent.name not in names:
+            continue
+        if (meta_path.parent / "policy.zip").exists():
+            out.append((meta_path.parent, json.loads(meta_path.read_text())))
+    return out
+
+
+def _row(label: str, r: Any, meta: dict[str, Any] | None) -> dict[str, Any]:
+    s = r.steps_to_success
+    return {
+        "policy": label,
+        "env_id": r.env_id,
+        "control_type": r.control_type,
+        "success_rate": r.success_rate,
+        "ci95": list(r.success_rate_ci95),
+        "success_any_rate": r.success_any_rate,
+        "steps_to_success_median": s.get("median"),
+        "final_distance_mean": r.final_distance.get("mean"),
+        "final_distance_median": r.final_distance.get("median"),
+        "tcp_path_length_mean": r.tcp_path_length.get("mean"),
+        "action_smoothness": r.action_smoothness,
+        "episodes": r.episodes,
+        "seeds": [r.seed, r.seed + r.episodes - 1],
+        "train_env_steps": None if meta is None else meta.get("env_steps_used"),
+        "teacher_env_steps": None if meta is None else meta.get("teacher_env_steps"),
+        "train_wall_s": None if meta is None else meta.get("wall_s"),
+        "command": None if meta is None else meta.get("command"),
+    }
+
+
+def _fmt(x: Any, nd: int = 3) -> str:
+    if x is None or (isinstance(x, float) and not np.isfinite(x)):
+        return "-"
+    return f"{x:.{nd}f}" if isinstance(x, float) else str(x)
+
+
+def markdown(rows: list[dict[str, Any]], episodes: int, seed: int) -> str:
+    lines = [
+        f"Held-out seeds {seed}..{seed + episodes - 1} ({episodes} episodes per policy; success = "
+        "`is_success` on the last step of the episode).",
+        "",
+        "| env | policy | success (95% CI) | steps to success (median) | final distance [m] (mean) | "
+        "tcp path [m] | smoothness mean\\|a_t-a_t-1\\| | training env steps (teacher) | training wall [min] |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lo, hi = r["ci95"]
+        steps = "-" if r["train_env_steps"] is None else f"{r['train_env_steps']:,} ({r['teacher_env_steps']:,})"
+        wall = "-" if r["train_wall_s"] is None else f"{r['train_wall_s'] / 60:.1f}"
+        lines.append(
+            f"| {r['env_id']} | {r['policy']} | {r['success_rate']:.3f} ({lo:.2f}-{hi:.2f}) | "
+            f"{_fmt(r['steps_to_success_median'], 0)} | {_fmt(r['final_distance_mean'], 4)} | "
+            f"{_fmt(r['tcp_path_length_mean'], 2)} | {_fmt(r['action_smoothness'], 3)} | {steps} | {wall} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def bar_chart(rows: list[dict[str, Any]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    envs = sorted({r["env_id"] for r in rows})
+    fig, axes = plt.subplots(1, len(envs), figsize=(5.5 * len(envs), 4), squeeze=False)
+    for ax, env_id in zip(axes[0], envs, strict=True):
+        rs = [r for r in rows if r["env_id"] == env_id]
+        x = np.arange(len(rs))
+        y = np.array([r["success_rate"] for r in rs])
+        err = np.array([[r["success_rate"] - r["ci95"][0], r["ci95"][1] - r["success_rate"]] for r in rs]).T
+        ax.bar(x, y, yerr=err, capsize=4, color=["0.5"] + ["C0"] * (len(rs) - 1))
+        ax.set_xticks(x, [r["policy"] for r in rs], rotation=20, ha="right", fontsize=8)
+        ax.set_ylim(0, 1.05)
+        ax.set_ylabel("success rate (held-out seeds)")
+        ax.set_title(env_id)
+    fig.tight_layout()
+    _save_fig(fig, path)
+
+
+def curves(runs: list[tuple[Path, dict[str, Any]]], path: Path, extra_dirs: list[Path] | None = None) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    items = [(d, m) for d, m in runs]
+    for d in extra_dirs or []:  # runs still going (curve.json, no policy.json yet)
+        if (d / "curve.json").exists() and all(d != x for x, _ in items):
+            items.append((d, {"env_id": _guess_env(d)}))
+    envs = sorted({m.get("env_id", "?") for _, m in items})
+    if not envs:
+        return
+    fig, axes = plt.subplots(1, len(envs), figsize=(6 * len(envs), 4), squeeze=False)
+    for ax, env_id in zip(axes[0], envs, strict=True):
+        for d, m in items:
+            if m.get("env_id") != env_id or not (d / "curve.json").exists():
+                continue
+            c = json.loads((d / "curve.json").read_text())
+            xs = [r["env_steps"] for r in c]
+            ys = [r["success_rate"] for r in c]
+            ax.plot(xs, ys, marker="o", ms=3, label=d.name)
+        ax.set_xlabel("env steps (teacher demonstrations and DAgger rollouts included)")
+        ax.set_ylabel("success rate (validation seeds)")
+        ax.set_ylim(-0.02, 1.02)
+        ax.grid(alpha=0.3)
+        ax.set_title(env_id)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    _save_fig(fig, path)
+
+
+def _guess_env(d: Path) -> str:
+    state = d / "checkpoints" / "state.json"
+    if (d / "env_id").exists():
+        return (d / "env_id").read_text().strip()
+    return "GantryPickAndPlace-v0" if "pnp" in d.name else "GantryReach-v0" if "reach" in d.name else "?"
+
+
+def _save_fig(fig: Any, path: Path) -> None:
+    tmp = path.with_name(path.stem + ".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    os.replace(tmp, path)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m train.compare", description=__doc__.split("\n")[0])
+    p.add_argument("--runs", default="runs", help="folder of run directories (each with policy.zip + policy.json)")
+    p.add_argument("--only", nargs="*", default=None, help="run names to include (default: all)")
+    p.add_argument("--episodes", type=int, default=200)
+    p.add_argument("--seed", type=int, default=10_000, help="first held-out seed")
+    p.add_argument("--out", default="runs/compare")
+    p.add_argument("--results", default=str(ROOT / "benchmarks" / "results" / "training.json"))
+    args = p.parse_args(argv)
+    if args.episodes < 1:
+        print(f"error: --episodes must be >= 1; got {args.episodes}", file=sys.stderr)
+        return 2
+    runs_dir = Path(args.runs)
+    runs = find_runs(runs_dir, args.only)
+    if not runs:
+        print(f"error: no runs/*/policy.zip with policy.json under {runs_dir}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows: list[dict[str, Any]] = []
+    by_env: dict[tuple[str, str], list[tuple[Path, dict[str, Any]]]] = {}
+    for d, m in runs:
+        by_env.setdefault((m["env_id"], m.get("control_type", "ee")), []).append((d, m))
+    for (env_id, ct), items in sorted(by_env.items()):
+        r = evaluate_policy(env_id, "scripted", episodes=args.episodes, seed=args.seed, control_type=ct, keep_episodes=False)
+        rows.append(_row("scripted IK", r, None))
+        print(f"{env_id} scripted: {r.success_rate:.3f}", flush=True)
+        for d, m in items:
+            model, _ = load_sb3_model(d / "policy.zip", m.get("algo"))
+            kw = {k: v for k, v in (m.get("env_kwargs") or {}).items() if k != "control_type"}
+            r = evaluate_policy(env_id, model, episodes=args.episodes, seed=args.seed, control_type=ct, env_kwargs=kw,
+                                keep_episodes=False)  # fmt: skip
+            rows.append(_row(d.name, r, m))
+            print(f"{env_id} {d.name}: {r.success_rate:.3f}", flush=True)
+    md = markdown(rows, args.episodes, args.seed)
+    write_atomic(out / "comparison.md", md)
+    write_atomic(out / "comparison.json", json.dumps(rows, indent=2))
+    bar_chart(rows, out / "success.png")
+    curves(runs, out / "curves.png", extra_dirs=[x for x in runs_dir.iterdir() if x.is_dir()])
+    results = {"episodes": args.episodes, "seeds": [args.seed, args.seed + args.episodes - 1], "rows": rows}
+    Path(args.results).parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(args.results, json.dumps(results, indent=2))
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
