@@ -66,6 +66,17 @@ ALGORITHMS: dict[str, tuple[str, str]] = {
     "ars": ("sb3_contrib", "ARS"),
     "recurrentppo": ("sb3_contrib", "RecurrentPPO"),
 }
+#: replaced in a model's saved data at load time (evaluation needs none of it): a plain replay buffer
+#: of one transition (a HerReplayBuffer cannot be built without an env), and constant schedules
+#: (pickled lambdas do not load across Python versions)
+LOAD_OVERRIDES: dict[str, Any] = {
+    "replay_buffer_class": None,
+    "replay_buffer_kwargs": {},
+    "buffer_size": 1,
+    "learning_rate": 0.0,
+    "lr_schedule": lambda _: 0.0,
+    "clip_range": lambda _: 0.0,
+}
 
 
 # --------------------------------------------------------------------------------------------------
@@ -120,8 +131,7 @@ def steps_distribution(steps: Sequence[int], limit: int, n_episodes: int | None 
         "histogram": {"edges": [float(e) for e in edges], "counts": [int(c) for c in counts]},
         # share of *all* episodes that first succeeded within 25/50/75/100 % of the limit
         "within_fraction_of_limit": {
-            f"{int(f * 100)}%": (float(np.sum(v <= f * limit)) / n if n else None)
-            for f in (0.25, 0.5, 0.75, 1.0)
+            f"{int(f * 100)}%": (float(np.sum(v <= f * limit)) / n if n else None) for f in (0.25, 0.5, 0.75, 1.0)
         },
     }
 
@@ -313,9 +323,7 @@ def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> Path:
     return path
 
 
-def write_results(
-    result: EvalResult, out: str | os.PathLike[str], markdown: bool = True
-) -> tuple[Path, Path | None]:
+def write_results(result: EvalResult, out: str | os.PathLike[str], markdown: bool = True) -> tuple[Path, Path | None]:
     """Write ``out`` (JSON) and, if ``markdown``, ``out`` with suffix ``.md`` beside it; both atomic."""
     out = Path(out)
     json_path = write_atomic(out, json.dumps(result.to_dict(), indent=2) + "\n")
@@ -393,9 +401,7 @@ def read_sb3_data(path: str | os.PathLike[str]) -> dict[str, Any]:
     except zipfile.BadZipFile as e:
         raise GantryAssetError(f"{str(p)!r} is not a valid zip file ({e})") from None
     except KeyError:
-        raise GantryAssetError(
-            f"{str(p)!r} is not a Stable-Baselines3 model (no 'data' in the zip)"
-        ) from None
+        raise GantryAssetError(f"{str(p)!r} is not a Stable-Baselines3 model (no 'data' in the zip)") from None
     except (json.JSONDecodeError, UnicodeDecodeError, OSError) as e:
         raise GantryAssetError(f"{str(p)!r}: unreadable model 'data' ({type(e).__name__}: {e})") from None
     if not isinstance(data, dict):
@@ -460,7 +466,7 @@ def load_sb3_model(path: str | os.PathLike[str], algo: str | None = None) -> tup
     except (ImportError, AttributeError) as e:
         raise GantryValueError(f"algorithm {algo!r} needs {module}.{cls_name}: not available ({e})") from None
     try:
-        model = cls.load(str(p), device="cpu")
+        model = cls.load(str(p), device="cpu", custom_objects=LOAD_OVERRIDES)
     except Exception as e:  # corrupt tensors, pickles from another version, ...
         msg = str(e).strip().splitlines()[0] if str(e).strip() else ""
         raise GantryAssetError(f"cannot load {str(p)!r} as {cls_name}: {type(e).__name__}: {msg}") from None
@@ -625,9 +631,7 @@ def evaluate_policy(
     if control_type is None:
         control_type = ct_kw if ct_kw is not None else "ee"
     elif ct_kw is not None and ct_kw != control_type:
-        raise GantryValueError(
-            f"control_type={control_type!r} contradicts env_kwargs['control_type']={ct_kw!r}"
-        )
+        raise GantryValueError(f"control_type={control_type!r} contradicts env_kwargs['control_type']={ct_kw!r}")
     check_control_type(control_type)
     name = describe_policy(policy)
     env = make_env(
@@ -662,9 +666,7 @@ def evaluate_policy(
         if progress:
             from tqdm.auto import tqdm
 
-            iterator = tqdm(
-                iterator, desc=f"{env_id} {control_type}", unit="ep", leave=False, mininterval=1.0
-            )
+            iterator = tqdm(iterator, desc=f"{env_id} {control_type}", unit="ep", leave=False, mininterval=1.0)
         t0 = time.perf_counter()
         for i in iterator:
             ep_seed = int(seed) + i
@@ -717,9 +719,7 @@ def evaluate_policy(
                 )
             )
             if progress and hasattr(iterator, "set_postfix"):
-                iterator.set_postfix(
-                    success=f"{sum(r.success_end for r in results) / len(results):.3f}", refresh=False
-                )
+                iterator.set_postfix(success=f"{sum(r.success_end for r in results) / len(results):.3f}", refresh=False)
         wall = time.perf_counter() - t0
         video_path = None
         if video is not None:

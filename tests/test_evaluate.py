@@ -67,6 +67,10 @@ def _save_model(algo: str, env_id: str, control_type: str, path: Path, sidecar: 
         kw = {"n_steps": 8, "batch_size": 8, "n_epochs": 1}
     else:
         kw = {"learning_starts": 1000, "buffer_size": 100}  # no gradient step in 8 steps
+    if algo == "sac":  # as training saves its checkpoints: HER, which SB3 cannot load without an env
+        from stable_baselines3 import HerReplayBuffer
+
+        kw["replay_buffer_class"] = HerReplayBuffer
     model = cls("MultiInputPolicy", env, seed=0, device="cpu", policy_kwargs={"net_arch": [8]}, **kw)
     model.learn(8)
     model.save(path)
@@ -82,7 +86,7 @@ def _save_model(algo: str, env_id: str, control_type: str, path: Path, sidecar: 
 def models(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     d = tmp_path_factory.mktemp("models")
     return {
-        # SAC on reach with joint control, sidecar beside it
+        # SAC + HER on reach with joint control, sidecar beside it
         "sac_joints": _save_model("sac", REACH, "joints", d / "sac_joints.zip", sidecar=True),
         # PPO on reach with joint control, no sidecar: evaluated as ee by default -> spaces mismatch
         "ppo_joints": _save_model("ppo", REACH, "joints", d / "ppo_joints.zip", sidecar=False),
@@ -195,9 +199,7 @@ def test_callables_and_predict_objects_and_seeds() -> None:
 def test_constant_actions_give_exact_action_statistics() -> None:
     zero = ev.evaluate_policy(REACH, lambda obs: np.zeros(4), episodes=2, seed=0, max_episode_steps=20)
     assert zero.action_abs_mean == 0.0 and zero.action_smoothness == 0.0
-    assert (
-        zero.success_rate == 0.0 and zero.steps_to_success["n"] == 0 and zero.steps_to_success["mean"] is None
-    )
+    assert zero.success_rate == 0.0 and zero.steps_to_success["n"] == 0 and zero.steps_to_success["mean"] is None
     assert zero.to_dict()["steps_to_success"]["median"] is None
     assert zero.tcp_path_length["max"] < 0.01  # holding still: the servo targets do not move
     const = ev.evaluate_policy(
@@ -220,9 +222,7 @@ def test_library_rejects_bad_arguments(tmp_path: Path) -> None:
     with pytest.raises(GantryValueError, match="policy must be"):
         ev.evaluate_policy(REACH, 42, episodes=1)
     with pytest.raises(GantryValueError, match="contradicts"):
-        ev.evaluate_policy(
-            REACH, "scripted", episodes=1, control_type="ee", env_kwargs={"control_type": "joints"}
-        )
+        ev.evaluate_policy(REACH, "scripted", episodes=1, control_type="ee", env_kwargs={"control_type": "joints"})
     with pytest.raises(GantryAssetError, match="not found"):
         ev.evaluate_policy(REACH, tmp_path / "missing.zip", episodes=1)
 
@@ -260,9 +260,7 @@ def test_load_sb3_model(models: dict[str, Path]) -> None:
 def test_cli_evaluates_a_model_with_its_sidecar(models: dict[str, Path], tmp_path: Path, capsys) -> None:
     out = tmp_path / "sac.json"
     # no --env, no --control-type: both from sac_joints.json
-    rc = cli.main(
-        ["--policy", str(models["sac_joints"]), "--episodes", "2", "--max-steps", "5", "--out", str(out)]
-    )
+    rc = cli.main(["--policy", str(models["sac_joints"]), "--episodes", "2", "--max-steps", "5", "--out", str(out)])
     assert rc == 0
     d = json.loads(out.read_text())
     assert d["env_id"] == REACH and d["control_type"] == "joints" and d["policy"].endswith("(sac)")
