@@ -34,6 +34,20 @@ OBS_SLICES = {
 }
 RENDER_MODES = ["human", "rgb_array", "depth_array"]
 
+# Finite bounds of the observation (physically generous: nothing in a sane simulation reaches them).
+WORLD_BOUND = 5.0  # [m] positions
+MAX_JOINT_SPEED = 50.0  # [m/s, rad/s]
+MAX_TCP_SPEED = 20.0  # [m/s]
+_slack = np.array([0.05, 0.05] + [0.2] * 6)  # past the joint ranges (soft limits)
+ROBOT_OBS_LOW = np.concatenate(
+    [np.asarray(C.Q_LOWER) - _slack, [-MAX_JOINT_SPEED] * 8, [-WORLD_BOUND] * 3, [-MAX_TCP_SPEED] * 3, [-0.01],
+     C.Q_LOWER, [C.FINGER_RANGE[0]]]
+)
+ROBOT_OBS_HIGH = np.concatenate(
+    [np.asarray(C.Q_UPPER) + _slack, [MAX_JOINT_SPEED] * 8, [WORLD_BOUND] * 3, [MAX_TCP_SPEED] * 3,
+     [2 * C.FINGER_RANGE[1] + 0.01], C.Q_UPPER, [C.FINGER_RANGE[1]]]
+)
+
 
 class GantryEnv(MujocoEnv):
     """An 8-DOF gantry robot (girder, crab, 6-DOF arm, gripper) on a shop floor; goal-conditioned.
@@ -125,8 +139,12 @@ class GantryEnv(MujocoEnv):
             camera_name = C.CAMERA_OVERVIEW
         self.metadata = {"render_modes": RENDER_MODES, "render_fps": int(round(1.0 / (C.TIMESTEP * frame_skip)))}
         n_obs = ROBOT_OBS_SIZE + self.task.obs_size
-        box = lambda n: spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)  # noqa: E731
-        observation_space = spaces.Dict(observation=box(n_obs), achieved_goal=box(3), desired_goal=box(3))
+        low = np.concatenate([ROBOT_OBS_LOW, self.task.obs_low])
+        high = np.concatenate([ROBOT_OBS_HIGH, self.task.obs_high])
+        goal = spaces.Box(-WORLD_BOUND, WORLD_BOUND, shape=(3,), dtype=np.float64)
+        observation_space = spaces.Dict(
+            observation=spaces.Box(low, high, dtype=np.float64), achieved_goal=goal, desired_goal=goal
+        )
         MujocoEnv.__init__(
             self,
             str(C.assets_dir() / self.task.scene_file),

@@ -60,6 +60,7 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
+import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -80,6 +81,8 @@ from gantry_env.errors import GantryValueError
 FloatArray = NDArray[np.float64]
 
 __all__ = [
+    "differential_ik_step",
+    "rotation_error_vector",
     "IKResult",
     "Q_HOME",
     "R_WORLD_TCP_DOWN",
@@ -1037,3 +1040,74 @@ def gantry_ik_step(
         out[...] = qc
         return out
     return qc
+
+
+# ----------------------------------------------------------------------------------------------
+# Differential IK: one step per control period, the law of the env's Cartesian ("ee") control
+# ----------------------------------------------------------------------------------------------
+# Differential IK weights: the arm's joints cost 5x the gantry's, so horizontal motion goes to the
+# gantry; orientation error [rad] counts like 0.1 m of position error.
+_JOINT_WEIGHT = np.array([1.0, 1.0, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2])  # (8,) inverse weights
+_ROT_GAIN = 0.1  # [m/rad]
+_DAMPING = 1e-4  # lambda^2 of the damped least squares
+_POSTURE_GAIN = 0.1  # share of the arm's distance to home removed per step, in the null space
+_ARM = slice(2, 8)
+
+
+def rotation_error_vector(R: FloatArray, R_des: FloatArray) -> FloatArray:
+    """(3,) world-frame rotation error taking R towards R_des: axis * sin(angle) [rad].
+
+    The axial vector of the skew part of ``R_des R^T`` (equal to 0.5 * sum_i r_i x rd_i).
+    """
+    m = (R_des @ R.T).ravel().tolist()
+    return np.array([0.5 * (m[7] - m[5]), 0.5 * (m[2] - m[6]), 0.5 * (m[3] - m[1])])
+
+
+def differential_ik_step(
+    q: FloatArray,  # (8,) configuration the Jacobian was taken at
+    T: FloatArray,  # (4, 4) T_world_tcp at q
+    J: FloatArray,  # (6, 8) world Jacobian of tcp at q
+    p_des: FloatArray,  # (3,) [m] desired tcp position
+    R_des: FloatArray,  # (3, 3) desired tcp orientation
+    q_posture: FloatArray,  # (8,) posture the arm is pulled towards in the null space
+    q_low: FloatArray = Q_LOWER,  # type: ignore[assignment]
+    q_high: FloatArray = Q_UPPER,  # type: ignore[assignment]
+) -> FloatArray:
+    """One step of weighted damped-least-squares IK with a null-space posture term: dq (8,).
+
+    Solves ``J dq = [p_des - p; k_r * e_R]`` in the weighted least-squares sense (gantry axes cheap:
+    ``min |dq - dq0|_W  s.t.  J dq = e``, damped), where ``dq0`` pulls the arm towards ``q_posture``,
+    and re-solves with an axis frozen where it sits at a joint limit and the step would push it
+    further out. Allocation-light: it runs every control step of ``"ee"`` control.
+    """
+    e = np.empty(6)
+    np.subtract(p_des, T[:3, 3], out=e[:3])
+    e[3:] = rotation_error_vector(T[:3, :3], R_des)
+    e[3:] *= _ROT_GAIN
+    Jw = J * _ROW_SCALE  # (6, 8) rotation rows scaled like the error
+    w = _JOINT_WEIGHT
+    dq0 = np.zeros(8)
+    np.subtract(q_posture[_ARM], q[_ARM], out=dq0[_ARM])
+    dq0[_ARM] *= _POSTURE_GAIN
+    for _ in range(2):
+        JW = Jw * w  # (6, 8) = J W^-1
+        A = JW @ Jw.T
+        A.flat[::7] += _DAMPING
+        y = e - Jw @ dq0
+        mujoco.mju_cholFactor(A, 0.0)  # A is symmetric positive definite (damped)
+        mujoco.mju_cholSolve(y, A, y.copy())
+        dq = JW.T @ y
+        dq += dq0
+        low = q <= q_low + 1e-9
+        high = q >= q_high - 1e-9
+        if not (low.any() or high.any()):
+            break
+        pushing_out = (low & (dq < 0)) | (high & (dq > 0))
+        if not pushing_out.any():
+            break
+        w = w * ~pushing_out
+        dq0[pushing_out] = 0.0
+    return dq
+
+
+_ROW_SCALE = np.array([1.0, 1.0, 1.0, _ROT_GAIN, _ROT_GAIN, _ROT_GAIN])[:, None]  # (6, 1)

@@ -20,7 +20,6 @@ command interface is where the limit lives).
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
@@ -28,79 +27,16 @@ from numpy.typing import NDArray
 from gantry_env import constants as C
 from gantry_env import kinematics
 from gantry_env.errors import GantryValueError
+from gantry_env.ik import differential_ik_step
 from gantry_env.sim import GantrySim
 
 FloatArray = NDArray[np.float64]
 
 CONTROL_TYPES = ("ee", "joints")
 
-# Differential IK weights: the arm's joints cost 5x the gantry's, so horizontal motion goes to the
-# gantry; orientation error [rad] counts like 0.1 m of position error.
-_JOINT_WEIGHT = np.array([1.0, 1.0, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2])  # (8,) inverse weights
-_ROT_GAIN = 0.1  # [m/rad]
-_DAMPING = 1e-4  # lambda^2 of the damped least squares
-_POSTURE_GAIN = 0.1  # share of the arm's distance to home removed per step, in the null space
-_ARM = slice(2, 8)
 TARGET_MARGIN = np.array([0.005, 0.005, 0.03, 0.03, 0.03, 0.03, 0.03, 0.03])  # (8,) [m, m, rad x 6]
-
-
-def rotation_error(R: FloatArray, R_des: FloatArray) -> FloatArray:
-    """(3,) world-frame rotation error taking R towards R_des: axis * sin(angle) [rad].
-
-    The axial vector of the skew part of ``R_des R^T`` (equal to 0.5 * sum_i r_i x rd_i).
-    """
-    m = (R_des @ R.T).ravel().tolist()
-    return np.array([0.5 * (m[7] - m[5]), 0.5 * (m[2] - m[6]), 0.5 * (m[3] - m[1])])
-
-
-def differential_ik_step(
-    q: FloatArray,  # (8,) configuration the Jacobian was taken at
-    T: FloatArray,  # (4, 4) T_world_tcp at q
-    J: FloatArray,  # (6, 8) world Jacobian of tcp at q
-    p_des: FloatArray,  # (3,) [m] desired tcp position
-    R_des: FloatArray,  # (3, 3) desired tcp orientation
-    q_posture: FloatArray,  # (8,) posture the arm is pulled towards in the null space
-    q_low: FloatArray = C.Q_LOWER,  # type: ignore[assignment]
-    q_high: FloatArray = C.Q_UPPER,  # type: ignore[assignment]
-) -> FloatArray:
-    """One step of weighted damped-least-squares IK with a null-space posture term: dq (8,).
-
-    Solves ``J dq = [p_des - p; k_r * e_R]`` in the weighted least-squares sense (gantry axes cheap:
-    ``min |dq - dq0|_W  s.t.  J dq = e``, damped), where ``dq0`` pulls the arm towards ``q_posture``,
-    and re-solves with an axis frozen where it sits at a joint limit and the step would push it
-    further out. Allocation-light: it runs every control step of ``"ee"`` control.
-    """
-    e = np.empty(6)
-    np.subtract(p_des, T[:3, 3], out=e[:3])
-    e[3:] = rotation_error(T[:3, :3], R_des)
-    e[3:] *= _ROT_GAIN
-    Jw = J * _ROW_SCALE  # (6, 8) rotation rows scaled like the error
-    w = _JOINT_WEIGHT
-    dq0 = np.zeros(8)
-    np.subtract(q_posture[_ARM], q[_ARM], out=dq0[_ARM])
-    dq0[_ARM] *= _POSTURE_GAIN
-    for _ in range(2):
-        JW = Jw * w  # (6, 8) = J W^-1
-        A = JW @ Jw.T
-        A.flat[::7] += _DAMPING
-        y = e - Jw @ dq0
-        mujoco.mju_cholFactor(A, 0.0)  # A is symmetric positive definite (damped)
-        mujoco.mju_cholSolve(y, A, y.copy())
-        dq = JW.T @ y
-        dq += dq0
-        low = q <= q_low + 1e-9
-        high = q >= q_high - 1e-9
-        if not (low.any() or high.any()):
-            break
-        pushing_out = (low & (dq < 0)) | (high & (dq > 0))
-        if not pushing_out.any():
-            break
-        w = w * ~pushing_out
-        dq0[pushing_out] = 0.0
-    return dq
-
-
-_ROW_SCALE = np.array([1.0, 1.0, 1.0, _ROT_GAIN, _ROT_GAIN, _ROT_GAIN])[:, None]  # (6, 1)
+Q_REF_LOWER = np.asarray(C.Q_LOWER) + TARGET_MARGIN  # (8,) range of the servo targets
+Q_REF_UPPER = np.asarray(C.Q_UPPER) - TARGET_MARGIN  # (8,)
 
 
 class GantryRobot:
@@ -120,8 +56,8 @@ class GantryRobot:
         # Targets stay TARGET_MARGIN inside the joint ranges: a servo braking from full speed at a
         # range end overshoots its target by up to ~0.015 rad (random-action fuzz), and the joint
         # itself must stay inside its range.
-        self.q_low = np.asarray(C.Q_LOWER) + TARGET_MARGIN
-        self.q_high = np.asarray(C.Q_UPPER) - TARGET_MARGIN
+        self.q_low = Q_REF_LOWER
+        self.q_high = Q_REF_UPPER
         self.finger_step = C.GRIPPER_VELOCITY_LIMIT * C.CONTROL_DT  # [m] per control step
         self.finger_low, self.finger_high = C.FINGER_RANGE
         self.ws_low = np.asarray(C.TCP_WORKSPACE_LOW)

@@ -24,7 +24,8 @@ from gantry_env import constants as C
 from gantry_env import kinematics
 from gantry_env.envs import OBS_SLICES, ROBOT_OBS_SIZE
 from gantry_env.errors import GantryValueError
-from gantry_env.robot import GantryRobot, differential_ik_step
+from gantry_env.ik import differential_ik_step
+from gantry_env.robot import Q_REF_LOWER, Q_REF_UPPER, GantryRobot
 from gantry_env.tasks.pick_and_place import PickAndPlace
 
 FloatArray = NDArray[np.float64]
@@ -64,7 +65,7 @@ class ScriptedPolicy:
         if self.control_type == "ee":
             a[:3] = step / C.MAX_EE_STEP
         else:
-            dq = differential_ik_step(q_ref, T, J, T[:3, 3] + step, self.R_down, self.q_home)
+            dq = differential_ik_step(q_ref, T, J, T[:3, 3] + step, self.R_down, self.q_home, Q_REF_LOWER, Q_REF_UPPER)
             a[:8] = dq / (max(1.0, float(np.max(np.abs(dq) / self.dq_max))) * self.dq_max)
         a[-1] = grip
         return np.clip(a, -1.0, 1.0)

@@ -38,6 +38,9 @@ class Task(ABC):
     scene_file: str
     #: size of the task's part of the observation
     obs_size: int
+    #: bounds of the task's part of the observation
+    obs_low: FloatArray = np.zeros(0)
+    obs_high: FloatArray = np.zeros(0)
     #: names of the dense reward terms, in order; each has a weight argument ``<term>_weight``
     reward_terms: tuple[str, ...]
 

@@ -37,6 +37,9 @@ class PickAndPlace(Task):
         "object_rel_tcp": slice(13, 16),
     }
     reward_terms = ("reach", "grasp", "lift", "carry", "place")
+    _W, _V, _A = 5.0, 50.0, 500.0  # [m], [m/s], [rad/s]: generous bounds
+    obs_high = np.array([_W] * 3 + [1.0] * 4 + [_V] * 3 + [_A] * 3 + [2 * _W] * 3)
+    obs_low = -obs_high
 
     def __init__(
         self,
