@@ -182,6 +182,8 @@ def bc_train(
 ) -> tuple[float, th.optim.Optimizer]:
     """Behaviour cloning: ``n_updates`` Adam steps of MSE(actor(obs), teacher label). Returns (last loss, optimizer).
 
+    The learning rate decays linearly from ``learning_rate`` to a tenth of it over the call.
+
     Targets are clipped to +-0.995 (a tanh-squashed actor can't reach +-1; the env clips anyway).
     """
     device = model.device
@@ -193,7 +195,9 @@ def bc_train(
     gen = th.Generator().manual_seed(seed)
     n = len(y)
     loss_value = float("nan")
-    for _ in range(n_updates):
+    for k in range(n_updates):
+        for g in opt.param_groups:  # linear decay to 10 % within each call: less noisy final weights
+            g["lr"] = learning_rate * (1.0 - 0.9 * k / max(1, n_updates - 1))
         idx = th.randint(0, n, (min(batch_size, n),), generator=gen)
         pred = _deterministic_action(model, {k: v[idx] for k, v in obs_t.items()})
         loss = th.mean((pred - y[idx]) ** 2)

@@ -256,6 +256,8 @@ class Run:
         if args.resume and (self.out / "curve.json").exists():
             self.curve = json.loads((self.out / "curve.json").read_text())
         self.t0 = time.time() - float(self.state.get("wall_s", 0.0))
+        #: (validation success, policy state_dict, env steps) of the best teacher-phase policy so far
+        self.best: tuple[float, Any, int] = (-1.0, None, 0)
 
     # environments
     def make_env(self) -> Any:
@@ -301,6 +303,15 @@ class Run:
         self.curve.append(row)
         _write_json(self.out / "curve.json", self.curve)
         self.state["last_eval_step"] = steps
+        if phase != "rl" and res["success_rate"] >= self.best[0]:  # teacher phase: keep the best on validation
+            import copy
+
+            self.best = (res["success_rate"], copy.deepcopy(model.policy.state_dict()), steps)
+            self.ckpt_dir.mkdir(parents=True, exist_ok=True)
+            tmp = self.ckpt_dir / "best_model.tmp.zip"
+            model.save(tmp)
+            os.replace(tmp, self.ckpt_dir / "best_model.zip")
+            self.state["best"] = {"success_rate": res["success_rate"], "env_steps": steps, "phase": phase}
         if model.get_env() is not None or True:
             try:
                 model.logger.record("eval/success_rate", res["success_rate"])
@@ -398,6 +409,18 @@ class Run:
         env.close()
         return data
 
+    def restore_best(self, model: Any) -> None:
+        """After BC/DAgger: the iterate with the best validation success (DAgger's usual choice).
+
+        The step count stays at what was spent: every rollout counts against the budget."""
+        if self.best[1] is None and self.state.get("best") and (self.ckpt_dir / "best_model.zip").exists():
+            saved = self.cls.load(self.ckpt_dir / "best_model.zip", env=model.get_env(), device="cpu")
+            self.best = (self.state["best"]["success_rate"], saved.policy.state_dict(), self.state["best"]["env_steps"])
+        if self.best[1] is not None:
+            model.policy.load_state_dict(self.best[1])
+            print(f"[teacher] using the best iterate: validation success {self.best[0]:.2f} at {self.best[2]} env steps",
+                  flush=True)
+
     def run(self) -> dict[str, Any]:
         import torch as th
         from stable_baselines3.common.logger import configure
@@ -419,6 +442,8 @@ class Run:
         if self.args.teacher != "none" and self.state.get("phase") != "rl" and not self.state.get("teacher_done"):
             teacher_data = self.teacher_phase(model, self.args.env)
             self.state["teacher_done"] = True
+            if self.args.teacher in ("bc", "dagger"):
+                self.restore_best(model)
             self.state["teacher_steps"] = int(model.num_timesteps)
             if self.args.teacher in ("bc", "dagger") and not self.args.no_finetune:
                 from train.teacher import set_exploration_std
