@@ -34,6 +34,8 @@ OBS_SLICES = {
 }
 RENDER_MODES = ["human", "rgb_array", "depth_array"]
 
+TARGET_RAMP_CHUNKS = 4  # servo targets move in 4 equal parts per control step (10 ms each)
+
 # Finite bounds of the observation (physically generous: nothing in a sane simulation reaches them).
 WORLD_BOUND = 5.0  # [m] positions
 MAX_JOINT_SPEED = 50.0  # [m/s, rad/s]
@@ -166,6 +168,7 @@ class GantryEnv(MujocoEnv):
         self.control_type = control_type
         self.reward_type = reward_type
         self._n_obs = n_obs
+        self._ramp_chunks = TARGET_RAMP_CHUNKS if frame_skip % TARGET_RAMP_CHUNKS == 0 else 1
         self.robot.reset()
         self.task.reset(np.random.default_rng(0), None)
         mujoco.mj_forward(self.model, self.data)
@@ -190,8 +193,20 @@ class GantryEnv(MujocoEnv):
         if not np.isfinite(a).all():
             raise GantryValueError(f"action must be finite; got NaN or inf in {a.tolist()}")
         a = np.minimum(np.maximum(a, -1.0), 1.0)
+        ctrl = self.data.ctrl
+        u_old = ctrl.copy()
         self.robot.apply_action(a)
-        mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+        # The new targets are ramped in over the control period (TARGET_RAMP_CHUNKS equal parts), so
+        # the servos follow a smooth ramp instead of a 40 ms staircase that would hit the force limits.
+        n = self._ramp_chunks
+        if n > 1:
+            du = (ctrl - u_old) / n
+            sub = self.frame_skip // n
+            for k in range(1, n + 1):
+                np.add(u_old, du * k, out=ctrl)
+                mujoco.mj_step(self.model, self.data, nstep=sub)
+        else:
+            mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
         obs, info = self._observe()
         reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
         if self.reward_type == "dense":
