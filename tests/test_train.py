@@ -69,7 +69,9 @@ def test_train_save_load_resume(tmp_path: Path, algo: str, env_id: str) -> None:
     state2 = json.loads((out / "checkpoints" / "state.json").read_text())
     assert state2["num_timesteps"] >= 500 > n_before
     if algo != "ppo":
-        model2 = cls.load(out / "checkpoints" / state2["model"], env=gym.make(env_id), device="cpu")  # HER needs the env
+        model2 = cls.load(
+            out / "checkpoints" / state2["model"], env=gym.make(env_id), device="cpu"
+        )  # HER needs the env
         model2.load_replay_buffer(out / "checkpoints" / state2["replay_buffer"])
         assert model2.replay_buffer.size() * model2.replay_buffer.n_envs >= 400  # old + new transitions
 
@@ -149,7 +151,9 @@ def test_compare_writes_table_chart_curves(tmp_path: Path) -> None:
     runs = tmp_path / "runs"
     assert T.main(_args("sac", "GantryReach-v0", 250, runs / "reach_tiny")) == 0
     out = tmp_path / "cmp"
-    assert compare.main(["--runs", str(runs), "--episodes", "2", "--out", str(out), "--results", str(out / "t.json")]) == 0
+    assert (
+        compare.main(["--runs", str(runs), "--episodes", "2", "--out", str(out), "--results", str(out / "t.json")]) == 0
+    )
     rows = json.loads((out / "comparison.json").read_text())
     assert [r["policy"] for r in rows] == ["scripted IK", "reach_tiny"]
     assert rows[0]["success_rate"] == 1.0  # the scripted controller solves reach

@@ -144,7 +144,6 @@ def curves(runs: list[tuple[Path, dict[str, Any]]], path: Path, extra_dirs: list
 
 
 def _guess_env(d: Path) -> str:
-    state = d / "checkpoints" / "state.json"
     if (d / "env_id").exists():
         return (d / "env_id").read_text().strip()
     return "GantryPickAndPlace-v0" if "pnp" in d.name else "GantryReach-v0" if "reach" in d.name else "?"
@@ -183,7 +182,9 @@ def main(argv: list[str] | None = None) -> int:
     for d, m in runs:
         by_env.setdefault((m["env_id"], m.get("control_type", "ee")), []).append((d, m))
     for (env_id, ct), items in sorted(by_env.items()):
-        r = evaluate_policy(env_id, "scripted", episodes=args.episodes, seed=args.seed, control_type=ct, keep_episodes=False)
+        r = evaluate_policy(
+            env_id, "scripted", episodes=args.episodes, seed=args.seed, control_type=ct, keep_episodes=False
+        )
         rows.append(_row("scripted IK", r, None))
         print(f"{env_id} scripted: {r.success_rate:.3f}", flush=True)
         for d, m in items:

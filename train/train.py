@@ -69,7 +69,9 @@ def algo_class(name: str) -> type:
     return {"ppo": sb3.PPO, "sac": sb3.SAC}[name]
 
 
-def load_hyperparams(algo: str, env_id: str, overrides: list[str] | None = None, path: Path | None = None) -> dict[str, Any]:
+def load_hyperparams(
+    algo: str, env_id: str, overrides: list[str] | None = None, path: Path | None = None
+) -> dict[str, Any]:
     """The YAML entry for ``env_id`` (with ``--hp`` overrides), checked against the algorithm's signature."""
     import gantry_env
 
@@ -123,7 +125,9 @@ def evaluate(model: Any, env_id: str, env_kwargs: dict[str, Any], n_episodes: in
         return evaluate_loop(model, env_id, env_kwargs, n_episodes, seed0)
     kw = dict(env_kwargs)
     ct = kw.pop("control_type", "ee")
-    r = evaluate_policy(env_id, model, episodes=n_episodes, seed=seed0, control_type=ct, env_kwargs=kw, keep_episodes=False)
+    r = evaluate_policy(
+        env_id, model, episodes=n_episodes, seed=seed0, control_type=ct, env_kwargs=kw, keep_episodes=False
+    )
     return flat_result(r)
 
 
@@ -229,7 +233,9 @@ class Run:
         if args.teacher not in TEACHER_MODES:
             raise TrainError(f"unknown --teacher {args.teacher!r}; valid: {', '.join(TEACHER_MODES)}")
         if args.teacher == "demos" and args.algo == "ppo":
-            raise TrainError("--teacher demos pre-fills a replay buffer: use sac or tqc (or --teacher bc/dagger with ppo)")
+            raise TrainError(
+                "--teacher demos pre-fills a replay buffer: use sac or tqc (or --teacher bc/dagger with ppo)"
+            )
         if args.timesteps <= 0:
             raise TrainError(f"--timesteps must be positive; got {args.timesteps}")
         self.env_kwargs = dict(self.hp.pop("env_kwargs", None) or {})
@@ -296,7 +302,9 @@ class Run:
     def wall(self) -> float:
         return time.time() - self.t0
 
-    def log_eval(self, model: Any, phase: str, steps: int | None = None, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    def log_eval(
+        self, model: Any, phase: str, steps: int | None = None, extra: dict[str, Any] | None = None
+    ) -> dict[str, Any]:
         steps = int(model.num_timesteps if steps is None else steps)
         res = evaluate(model, self.args.env, self.env_kwargs, self.args.eval_episodes, VALIDATION_SEED0)
         row = {"env_steps": steps, "wall_s": round(self.wall(), 1), "phase": phase, **res, **(extra or {})}
@@ -339,7 +347,14 @@ class Run:
             rb_name = f"replay_buffer_{steps}.pkl"
             model.save_replay_buffer(self.ckpt_dir / rb_name)
         self.state.update(
-            {"model": name, "replay_buffer": rb_name, "phase": phase, "num_timesteps": steps, "wall_s": self.wall(), **state}
+            {
+                "model": name,
+                "replay_buffer": rb_name,
+                "phase": phase,
+                "num_timesteps": steps,
+                "wall_s": self.wall(),
+                **state,
+            }
         )
         if data_path is not None:
             self.state["teacher_data"] = data_path
@@ -368,7 +383,11 @@ class Run:
             print(f"[teacher] resumed: {data.n_steps} steps of data, DAgger iteration {it0}", flush=True)
         else:
             data = T.rollout(
-                env, cfg["demo_episodes"], hold_steps=cfg["hold_steps"], max_steps=budget, seed=self.args.seed + 1_000_000
+                env,
+                cfg["demo_episodes"],
+                hold_steps=cfg["hold_steps"],
+                max_steps=budget,
+                seed=self.args.seed + 1_000_000,
             )
             model.num_timesteps = data.n_steps
             print(
@@ -377,7 +396,9 @@ class Run:
                 flush=True,
             )
             if mode in ("bc", "dagger"):
-                loss, _ = T.bc_train(model, data, cfg["bc_updates"], cfg["bc_batch_size"], cfg["bc_learning_rate"], self.args.seed)
+                loss, _ = T.bc_train(
+                    model, data, cfg["bc_updates"], cfg["bc_batch_size"], cfg["bc_learning_rate"], self.args.seed
+                )
                 self.log_eval(model, "bc", extra={"bc_loss": round(loss, 5), "data_steps": data.n_steps})
             if mode == "dagger":
                 data.save(data_file)
@@ -391,18 +412,35 @@ class Run:
                     break
                 beta = float(cfg["dagger_beta0"]) * float(cfg["dagger_beta_decay"]) ** it
                 new = T.rollout(
-                    env, cfg["dagger_episodes"], student=model, beta=beta, hold_steps=cfg["hold_steps"],
-                    max_steps=left, rng=rng, seed=self.args.seed + 2_000_000 + 10_000 * it,
+                    env,
+                    cfg["dagger_episodes"],
+                    student=model,
+                    beta=beta,
+                    hold_steps=cfg["hold_steps"],
+                    max_steps=left,
+                    rng=rng,
+                    seed=self.args.seed + 2_000_000 + 10_000 * it,
                 )
                 data = data.extend(new)
                 model.num_timesteps = int(model.num_timesteps) + new.n_steps
                 loss, opt = T.bc_train(
-                    model, data, cfg["dagger_updates"], cfg["bc_batch_size"], cfg["bc_learning_rate"], self.args.seed + it, opt
+                    model,
+                    data,
+                    cfg["dagger_updates"],
+                    cfg["bc_batch_size"],
+                    cfg["bc_learning_rate"],
+                    self.args.seed + it,
+                    opt,
                 )
                 self.log_eval(
-                    model, f"dagger{it}",
-                    extra={"beta": beta, "rollout_success": float(np.mean(new.successes)) if new.successes else 0.0,
-                           "bc_loss": round(loss, 5), "data_steps": data.n_steps},
+                    model,
+                    f"dagger{it}",
+                    extra={
+                        "beta": beta,
+                        "rollout_success": float(np.mean(new.successes)) if new.successes else 0.0,
+                        "bc_loss": round(loss, 5),
+                        "data_steps": data.n_steps,
+                    },
                 )
                 data.save(data_file)
                 self.checkpoint(model, "teacher", data_path=data_file, dagger_iteration=it)
@@ -418,8 +456,10 @@ class Run:
             self.best = (self.state["best"]["success_rate"], saved.policy.state_dict(), self.state["best"]["env_steps"])
         if self.best[1] is not None:
             model.policy.load_state_dict(self.best[1])
-            print(f"[teacher] using the best iterate: validation success {self.best[0]:.2f} at {self.best[2]} env steps",
-                  flush=True)
+            print(
+                f"[teacher] using the best iterate: validation success {self.best[0]:.2f} at {self.best[2]} env steps",
+                flush=True,
+            )
 
     def run(self) -> dict[str, Any]:
         import torch as th
@@ -434,7 +474,10 @@ class Run:
             model = self.cls.load(self.ckpt_dir / self.state["model"], env=env, device="cpu")
             if off_policy and self.state.get("replay_buffer"):
                 model.load_replay_buffer(self.ckpt_dir / self.state["replay_buffer"])
-            print(f"[resume] {self.state['model']} at {model.num_timesteps} env steps (phase {self.state['phase']})", flush=True)
+            print(
+                f"[resume] {self.state['model']} at {model.num_timesteps} env steps (phase {self.state['phase']})",
+                flush=True,
+            )
         else:
             model = self.build_model(env)
         model.set_logger(configure(str(self.out / "tb"), ["csv", "tensorboard"]))
@@ -507,8 +550,11 @@ class Run:
             "last_validation": last,
         }
         _write_json(self.out / "policy.json", meta)
-        print(f"[done] {path}: held-out success {test['success_rate']:.3f} ({self.args.test_episodes} seeds), "
-              f"{meta['env_steps_used']} env steps, {meta['wall_s']:.0f} s", flush=True)
+        print(
+            f"[done] {path}: held-out success {test['success_rate']:.3f} ({self.args.test_episodes} seeds), "
+            f"{meta['env_steps_used']} env steps, {meta['wall_s']:.0f} s",
+            flush=True,
+        )
         return meta
 
 
@@ -521,7 +567,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--out", required=True, help="run directory, e.g. runs/NAME")
     p.add_argument("--resume", action="store_true", help="continue from --out's checkpoint")
     p.add_argument("--teacher", default="none", help=f"one of {TEACHER_MODES}")
-    p.add_argument("--teacher-opt", action="append", metavar="KEY=VALUE", help=f"teacher options {sorted(TEACHER_DEFAULTS)}")
+    p.add_argument(
+        "--teacher-opt", action="append", metavar="KEY=VALUE", help=f"teacher options {sorted(TEACHER_DEFAULTS)}"
+    )
     p.add_argument("--no-finetune", action="store_true", help="bc/dagger: stop after the teacher phase (no RL)")
     p.add_argument("--control-type", choices=("ee", "joints"), default=None)
     p.add_argument("--hp", action="append", metavar="KEY=YAML", help="override a hyperparameter")
