@@ -46,6 +46,8 @@ TEACHER_DEFAULTS: dict[str, Any] = {
     "dagger_beta0": 0.5,  # probability of executing the teacher's action at iteration 0 ...
     "dagger_beta_decay": 0.5,  # ... times this at every further iteration
     "dagger_updates": 2000,  # BC updates after each iteration, on the aggregated data set
+    "final_updates": 0,  # BC updates on the whole aggregated data set at the end (no env steps)
+    "final_batch_size": 1024,
     "finetune_log_std": -1.5,  # exploration noise of the cloned actor if RL continues
 }
 #: evaluation seeds: periodic (validation) evaluation; the final held-out test set is 10_000..10_199
@@ -444,6 +446,17 @@ class Run:
                 )
                 data.save(data_file)
                 self.checkpoint(model, "teacher", data_path=data_file, dagger_iteration=it)
+        if mode in ("bc", "dagger") and int(cfg["final_updates"]) > 0:
+            # a longer fit on everything gathered (no env steps): fresh Adam, LR decayed to a tenth
+            loss, _ = T.bc_train(
+                model,
+                data,
+                int(cfg["final_updates"]),
+                int(cfg["final_batch_size"]),
+                cfg["bc_learning_rate"],
+                self.args.seed + 99,
+            )
+            self.log_eval(model, "final_fit", extra={"bc_loss": round(loss, 5), "data_steps": data.n_steps})
         env.close()
         return data
 
