@@ -33,7 +33,9 @@ H = C.OBJECT_HALF_SIZE
 APPROACH_HEIGHT = 0.09  # [m] tcp height above the box before descending
 CARRY_HEIGHT = 0.10  # [m] box-centre height while carrying
 XY_ALIGN = 0.006  # [m] horizontal alignment before descending / lowering
+NEAR_GOAL = 0.03  # [m] horizontal box-to-goal distance under which the box is lined up, not lifted
 PLACE_TOLERANCE = 0.008  # [m] box-to-goal distance at which a floor goal is released
+DONE_TOLERANCE = 0.02  # [m] a released box this close to a floor goal is left there
 
 
 def _slice(name: str) -> slice:
@@ -107,14 +109,18 @@ class ScriptedPickAndPlace(ScriptedPolicy):
         if held:
             if floor_goal and np.linalg.norm(to_goal) < PLACE_TOLERANCE:
                 return p.copy(), 1.0  # placed: release where it stands
-            if np.linalg.norm(to_goal[:2]) > XY_ALIGN:
-                target_b = np.array([goal[0], goal[1], max(CARRY_HEIGHT, goal[2])])
-                if b[2] < CARRY_HEIGHT - 0.03 and goal[2] < CARRY_HEIGHT:  # lift first, then travel
+            d_xy = float(np.linalg.norm(to_goal[:2]))
+            if d_xy > NEAR_GOAL:  # travel at the carry height (lift first if low)
+                if b[2] < CARRY_HEIGHT - 0.03 and goal[2] < CARRY_HEIGHT:
                     target_b = np.array([b[0], b[1], CARRY_HEIGHT])
+                else:
+                    target_b = np.array([goal[0], goal[1], max(CARRY_HEIGHT, goal[2])])
+            elif d_xy > XY_ALIGN:  # near: line up over the goal without going lower
+                target_b = np.array([goal[0], goal[1], max(b[2], goal[2])])
             else:
                 target_b = goal
             return target_b - rel, -1.0
-        if floor_goal and np.linalg.norm(to_goal) < self_goal_tolerance():
+        if floor_goal and np.linalg.norm(to_goal) < DONE_TOLERANCE:
             return np.array([b[0], b[1], b[2] + APPROACH_HEIGHT]), 1.0  # done: retreat upwards, open
         if opening < 2 * H - 0.005:  # closed on nothing: open and go back up
             return np.array([p[0], p[1], b[2] + APPROACH_HEIGHT]), 1.0
@@ -124,10 +130,6 @@ class ScriptedPickAndPlace(ScriptedPolicy):
         if rel[2] < -0.004:  # above the box: descend with the fingers open
             return b.copy(), 1.0
         return b.copy(), -1.0  # at the box: close
-
-
-def self_goal_tolerance() -> float:
-    return 0.02
 
 
 def make_scripted_policy(env: Any) -> ScriptedPolicy:
