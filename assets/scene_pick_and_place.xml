@@ -5,7 +5,8 @@
     <body name="object" pos="0.5 0 0.0225">
       <freejoint name="object_free"/>
       <geom name="object" type="box" size="0.0225 0.0225 0.0225" mass="0.1" rgba="0.85 0.15 0.15 1"
-            contype="1" conaffinity="3" condim="4" friction="1 0.05 0.001" priority="1"/>
+            contype="1" conaffinity="3" condim="4" friction="1 0.05 0.001" priority="1"
+            solref="0.005 1" solimp="0.95 0.99 0.001"/>
       <site name="object" size="0.004" group="4"/>
     </body>
   </worldbody>

@@ -208,10 +208,13 @@ class GantryEnv(MujocoEnv):
         else:
             mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
         obs, info = self._observe()
-        reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
-        if self.reward_type == "dense":
+        if self.reward_type == "sparse":  # what compute_reward gives, without recomputing the distance
+            reward = -float(info["distance"] >= self.task.distance_threshold)
+        else:
+            reward = 0.0
             for k, v in self.task.compute_terms(obs["achieved_goal"], obs["desired_goal"], info).items():
                 info[f"reward_{k}"] = float(v)
+                reward += float(v)
         if self.render_mode == "human":
             self.render()
         return obs, reward, False, False, info

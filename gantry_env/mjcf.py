@@ -394,6 +394,13 @@ def scene_xml() -> str:
 """
 
 
+# The box's contacts (it has priority over the floor, so these rule box-floor contacts): stiff
+# enough that the arm pressing the pads down on it (servo torques of tens of N m) cannot sink it
+# into the floor (the default 0.02 s let it sink 12 mm); time constant >= 2 timesteps.
+OBJECT_SOLREF = (0.005, 1.0)
+OBJECT_SOLIMP = (0.95, 0.99, 0.001)
+
+
 def pick_and_place_xml() -> str:
     """The scene plus the box to carry (a free body)."""
     h = C.OBJECT_HALF_SIZE
@@ -404,7 +411,8 @@ def pick_and_place_xml() -> str:
     <body name="{C.BODY_OBJECT}" pos="0.5 0 {_f(h)}">
       <freejoint name="{C.JOINT_OBJECT}"/>
       <geom name="object" type="box" size="{_v((h, h, h))}" mass="{_f(C.OBJECT_MASS)}" rgba="0.85 0.15 0.15 1"
-            contype="1" conaffinity="3" condim="4" friction="1 0.05 0.001" priority="1"/>
+            contype="1" conaffinity="3" condim="4" friction="1 0.05 0.001" priority="1"
+            solref="{_v(OBJECT_SOLREF)}" solimp="{_v(OBJECT_SOLIMP)}"/>
       <site name="object" size="0.004" group="4"/>
     </body>
   </worldbody>

@@ -35,6 +35,7 @@ FloatArray = NDArray[np.float64]
 CONTROL_TYPES = ("ee", "joints")
 
 TARGET_MARGIN = np.array([0.005, 0.005, 0.03, 0.03, 0.03, 0.03, 0.03, 0.03])  # (8,) [m, m, rad x 6]
+MAX_LEAD_STEPS = 3.0  # targets stay within 3 control steps at full speed of the measured joints
 Q_REF_LOWER = np.asarray(C.Q_LOWER) + TARGET_MARGIN  # (8,) range of the servo targets
 Q_REF_UPPER = np.asarray(C.Q_UPPER) - TARGET_MARGIN  # (8,)
 
@@ -53,6 +54,7 @@ class GantryRobot:
         T_home, _ = kinematics.fk_and_jacobian(self.q_home)
         self.R_down = T_home[:3, :3].copy()  # (3, 3) gripper pointing down: the home orientation
         self.dq_max = C.VELOCITY_LIMIT * C.CONTROL_DT  # (8,) [m, rad] per control step
+        self.max_lead = MAX_LEAD_STEPS * self.dq_max  # (8,) largest target - position
         # Targets stay TARGET_MARGIN inside the joint ranges: a servo braking from full speed at a
         # range end overshoots its target by up to ~0.015 rad (random-action fuzz), and the joint
         # itself must stay inside its range.
@@ -86,6 +88,9 @@ class GantryRobot:
         if scale > 1.0:
             dq /= scale
         q_new = q_ref + dq
+        # anti-windup: a blocked axis does not let its target run away (then snap free)
+        q = sim.q
+        np.minimum(np.maximum(q_new, q - self.max_lead, out=q_new), q + self.max_lead, out=q_new)
         np.minimum(np.maximum(q_new, self.q_low, out=q_new), self.q_high, out=q_new)
         sim.set_q_ref(q_new)
         f_target = self.finger_low + 0.5 * (float(action[-1]) + 1.0) * (self.finger_high - self.finger_low)
