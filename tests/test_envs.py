@@ -605,12 +605,11 @@ def test_default_camera_shows_whole_gantry() -> None:
 
 
 def test_record_video(tmp_path: Any) -> None:
-    pytest.importorskip("moviepy", reason="gymnasium's RecordVideo needs moviepy (not installed)")
-    from gymnasium.wrappers import RecordVideo
+    from gymnasium.wrappers import RecordVideo  # needs moviepy: in the `train` extra
 
     env = RecordVideo(
         make("GantryReach-v0", "ee", render_mode="rgb_array", width=W, height=H, max_episode_steps=10),
-        video_folder=str(tmp_path),
+        video_folder=str(tmp_path / "videos"),
         episode_trigger=lambda ep: ep == 0,
         disable_logger=True,
     )
@@ -620,7 +619,7 @@ def test_record_video(tmp_path: Any) -> None:
         _, _, te, tr, _ = env.step(env.action_space.sample())
         done = te or tr
     env.close()
-    videos = list(tmp_path.glob("*.mp4"))
+    videos = list((tmp_path / "videos").glob("*.mp4"))
     assert videos and videos[0].stat().st_size > 1000
 
 
