@@ -131,6 +131,7 @@
 
                       <body name="gripper" pos="0 0 0.018" gravcomp="1">
                         <inertial pos="0 0 0.02" mass="0.36" diaginertia="0.0001296 0.0001296 0.0001296"/>
+                        <geom name="gripper_mount" class="visual" type="cylinder" size="0.016 0.009" pos="0 0 0.009" material="arm"/>
                         <geom name="gripper_palm" class="visual" size="0.02 0.05 0.012" pos="0 0 0.03" material="dark"/>
                         <geom name="gripper_palm_collision" class="collision" type="box" size="0.02 0.05 0.012" pos="0 0 0.03"/>
                         <site name="tcp" pos="0 0 0.077" group="4" rgba="0 1 0 1"/>
