@@ -133,12 +133,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows["gantry_ik pose"] = _run(lambda t: ik.gantry_ik(t), T8, K.fk, lo8, hi8)
     rows["gantry_ik position"] = _run(lambda t: ik.gantry_ik(t), T8[:, :3, 3].copy(), K.fk, lo8, hi8)
     rows["arm_ik dls"] = _run(lambda t: ik.arm_ik(t, q_home_arm), T6, K.arm_fk, lo6, hi6)
-    rows["arm_ik dls init=q0"] = _run(
-        lambda t: ik.arm_ik(t, q_home_arm, init="q0"), T6[:slow_n], K.arm_fk, lo6, hi6
-    )
-    rows["arm_ik report"] = _run(
-        lambda t: ik.arm_ik(t, q_home_arm, method="report"), T6[:slow_n], K.arm_fk, lo6, hi6
-    )
+    rows["arm_ik dls init=q0"] = _run(lambda t: ik.arm_ik(t, q_home_arm, init="q0"), T6[:slow_n], K.arm_fk, lo6, hi6)
+    rows["arm_ik report"] = _run(lambda t: ik.arm_ik(t, q_home_arm, method="report"), T6[:slow_n], K.arm_fk, lo6, hi6)
     wall = time.time() - t_start
 
     head = (

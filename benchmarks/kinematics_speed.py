@@ -117,9 +117,7 @@ def run(n: int, repeats: int) -> dict:
     rows["MuJoCo loop (kinematics + comPos + jacSite)"] = (best / n_mj, med / n_mj)
     rows["single fk_and_jacobian(q)"] = _time(lambda: K.fk_and_jacobian(q1), 2000, repeats)
     rows["single fk(q)"] = _time(lambda: K.fk(q1), 2000, repeats)
-    rows["single, 4x4 reference implementation"] = _time(
-        lambda: K._reference_fk_and_jacobian(q1), 2000, repeats
-    )
+    rows["single, 4x4 reference implementation"] = _time(lambda: K._reference_fk_and_jacobian(q1), 2000, repeats)
     Q1 = q1[None]
     rows["single MuJoCo (one loop iteration)"] = _time(lambda: mj(Q1), 2000, repeats)
 

@@ -42,12 +42,26 @@ MAX_JOINT_SPEED = 50.0  # [m/s, rad/s]
 MAX_TCP_SPEED = 20.0  # [m/s]
 _slack = np.array([0.05, 0.05] + [0.2] * 6)  # past the joint ranges (soft limits)
 ROBOT_OBS_LOW = np.concatenate(
-    [np.asarray(C.Q_LOWER) - _slack, [-MAX_JOINT_SPEED] * 8, [-WORLD_BOUND] * 3, [-MAX_TCP_SPEED] * 3, [-0.01],
-     C.Q_LOWER, [C.FINGER_RANGE[0]]]
+    [
+        np.asarray(C.Q_LOWER) - _slack,
+        [-MAX_JOINT_SPEED] * 8,
+        [-WORLD_BOUND] * 3,
+        [-MAX_TCP_SPEED] * 3,
+        [-0.01],
+        C.Q_LOWER,
+        [C.FINGER_RANGE[0]],
+    ]
 )
 ROBOT_OBS_HIGH = np.concatenate(
-    [np.asarray(C.Q_UPPER) + _slack, [MAX_JOINT_SPEED] * 8, [WORLD_BOUND] * 3, [MAX_TCP_SPEED] * 3,
-     [2 * C.FINGER_RANGE[1] + 0.01], C.Q_UPPER, [C.FINGER_RANGE[1]]]
+    [
+        np.asarray(C.Q_UPPER) + _slack,
+        [MAX_JOINT_SPEED] * 8,
+        [WORLD_BOUND] * 3,
+        [MAX_TCP_SPEED] * 3,
+        [2 * C.FINGER_RANGE[1] + 0.01],
+        C.Q_UPPER,
+        [C.FINGER_RANGE[1]],
+    ]
 )
 
 
@@ -75,8 +89,9 @@ class GantryEnv(MujocoEnv):
     gripper opening [m], then the servo targets (8 joint targets and the gripper's, which the actions
     move: observing them keeps the observation Markov), 32 numbers; pick-and-place adds the box
     position, quaternion (w >= 0), linear and angular velocity and its position relative to the tcp
-    (48 numbers). ``gantry_env.envs.OBS_SLICES`` and ``PickAndPlace.OBS_SLICES`` name every slice. ``achieved_goal``: tcp position (reach)
-    or box position (pick-and-place); ``desired_goal``: the target position [m].
+    (48 numbers). ``gantry_env.envs.OBS_SLICES`` and ``PickAndPlace.OBS_SLICES`` name every slice.
+    ``achieved_goal``: tcp position (reach) or box position (pick-and-place); ``desired_goal``: the
+    target position [m].
 
     ## Rewards
     ``reward_type="sparse"``: 0 if the achieved goal is within ``distance_threshold`` of the goal, -1
@@ -183,7 +198,7 @@ class GantryEnv(MujocoEnv):
         mujoco.mj_step(self.model, self.data, nstep=n_frames)
 
     # --- the Gymnasium API -----------------------------------------------------------------------
-    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:  # type: ignore[override]
         a = np.asarray(action, dtype=np.float64)
         if a.shape != self.action_space.shape:
             raise GantryValueError(
@@ -212,14 +227,16 @@ class GantryEnv(MujocoEnv):
             reward = -float(info["distance"] >= self.task.distance_threshold)
         else:
             reward = 0.0
-            for k, v in self.task.compute_terms(obs["achieved_goal"], obs["desired_goal"], info).items():
-                info[f"reward_{k}"] = float(v)
+            for term, v in self.task.compute_terms(obs["achieved_goal"], obs["desired_goal"], info).items():
+                info[f"reward_{term}"] = float(v)
                 reward += float(v)
         if self.render_mode == "human":
             self.render()
         return obs, reward, False, False, info
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         self._check_options(options)
         super(MujocoEnv, self).reset(seed=seed)  # gymnasium.Env.reset: seeds self.np_random
         mujoco.mj_resetData(self.model, self.data)
@@ -242,7 +259,7 @@ class GantryEnv(MujocoEnv):
     def compute_truncated(self, achieved_goal: Any, desired_goal: Any, info: Any) -> bool:
         return False
 
-    def reset_model(self) -> dict[str, np.ndarray]:  # MujocoEnv's hook; reset() does the work
+    def reset_model(self) -> dict[str, np.ndarray]:  # type: ignore[override]  # MujocoEnv's hook; reset() does the work
         return self._observe()[0]
 
     # --- internals -----------------------------------------------------------------------------

@@ -321,9 +321,7 @@ def _arm_position_branches(p: FloatArray) -> list[tuple[float, float, float]]:
             q2 = _wrap(math.atan2(px1, h) - math.atan2(_D4 * math.sin(q3), _A2 + _D4 * math.cos(q3)))
             qs = (q1, q2, q3)
             if all(lo[i] - _RANGE_TOL <= qs[i] <= hi[i] + _RANGE_TOL for i in range(3)):
-                out.append(
-                    (min(hi[0], max(lo[0], q1)), min(hi[1], max(lo[1], q2)), min(hi[2], max(lo[2], q3)))
-                )
+                out.append((min(hi[0], max(lo[0], q1)), min(hi[1], max(lo[1], q2)), min(hi[2], max(lo[2], q3))))
     return out
 
 
@@ -858,9 +856,7 @@ def gantry_ik(
     """
     p_t, R_t = _check_target(target)
     qs = np.clip(
-        _as_vector(
-            Q_HOME if q0 is None else q0, 8, "q0", "joint values girder_x, crab_y [m], joint1..joint6 [rad]"
-        ),
+        _as_vector(Q_HOME if q0 is None else q0, 8, "q0", "joint values girder_x, crab_y [m], joint1..joint6 [rad]"),
         _Q_LO,
         _Q_HI,
     )

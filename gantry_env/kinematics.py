@@ -63,8 +63,7 @@ def _check_q(q: ArrayLike, n: int, name: str = "q") -> FloatArray:
     """``q`` as a float64 array of shape (..., n); ValueError if the shape is wrong or it is not finite."""
     if isinstance(q, np.ndarray) and q.dtype.kind not in "biuf":
         raise GantryValueError(
-            f"{name} must be real numbers (joint values [m] or [rad]) of shape (..., {n}); "
-            f"got dtype {q.dtype}"
+            f"{name} must be real numbers (joint values [m] or [rad]) of shape (..., {n}); got dtype {q.dtype}"
         )
     try:
         arr = np.asarray(q, dtype=np.float64)
@@ -74,9 +73,7 @@ def _check_q(q: ArrayLike, n: int, name: str = "q") -> FloatArray:
             f"could not convert {type(q).__name__}: {exc}"
         ) from None
     if arr.ndim == 0 or arr.shape[-1] != n:
-        raise GantryValueError(
-            f"{name} must have shape (..., {n}) (joint values [m] or [rad]); got shape {arr.shape}"
-        )
+        raise GantryValueError(f"{name} must have shape (..., {n}) (joint values [m] or [rad]); got shape {arr.shape}")
     finite = np.isfinite(arr)
     if not finite.all():
         bad = np.argwhere(~finite)

@@ -74,7 +74,9 @@ class ScriptedPolicy:
 
     __call__ = action
 
-    def predict(self, obs: dict[str, Any], state: Any = None, episode_start: Any = None, deterministic: bool = True) -> tuple[np.ndarray, None]:
+    def predict(
+        self, obs: dict[str, Any], state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> tuple[np.ndarray, None]:
         """SB3-style ``predict`` (one observation or a batch of them)."""
         o = obs["observation"]
         if np.ndim(o) == 2:

@@ -462,8 +462,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     line = floor_line(args.line_points)
     print("Straight tcp line across the floor (gantry_ik)")
     print(
-        f"  from {np.round(line.start, 4).tolist()} to {np.round(line.end, 4).tolist()} m, "
-        f"{len(line.targets)} points"
+        f"  from {np.round(line.start, 4).tolist()} to {np.round(line.end, 4).tolist()} m, {len(line.targets)} points"
     )
     print(
         f"  max deviation from the line {line.line_dev_max:.2e} m, tracking {line.track_err_max:.2e} m, "
@@ -475,10 +474,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for p in (*paths, js):
         print(f"  wrote {p}")
     ok = (
-        all(
-            circle.tracks[m].circle_dev_max <= TOLERANCE and circle.tracks[m].in_range
-            for m in ("report", "dls")
-        )
+        all(circle.tracks[m].circle_dev_max <= TOLERANCE and circle.tracks[m].in_range for m in ("report", "dls"))
         and line.line_dev_max <= TOLERANCE
         and line.track_err_max <= TOLERANCE
         and line.converged_all

@@ -106,8 +106,7 @@ def reach_gripper_down(height: float, n: int = 20001) -> tuple[float, float, np.
     lo, hi = tcp_height_range_gripper_down()
     if not (math.isfinite(height) and lo - 1e-12 <= height <= hi + 1e-12):
         raise GantryValueError(
-            f"height must lie in the tcp's height range with the gripper down, [{lo:.5f}, {hi:.5f}] m; "
-            f"got {height!r}"
+            f"height must lie in the tcp's height range with the gripper down, [{lo:.5f}, {hi:.5f}] m; got {height!r}"
         )
     # height = ARM_BASE_HEIGHT - TOOL_LENGTH - d1 - (a2 cos q2 + d4 cos(q2 + q3)): solve for q3 along q2.
     a2, d4 = float(DH_A[1]), float(DH_D[3])  # the two links that pitch
@@ -249,9 +248,7 @@ def plot_figure10(path: Path) -> Path:
     ax.set_xlabel("x0 [mm]")
     ax.set_ylabel("y0 [mm]")
     ax.set_zlabel("z0 [mm] (z0 points down in the world)")
-    ax.set_title(
-        "Arm workspace (report fig. 10): θ1, θ2 over their ranges,\nθ3..θ6 = 0, crab fixed; frame 6 origin"
-    )
+    ax.set_title("Arm workspace (report fig. 10): θ1, θ2 over their ranges,\nθ3..θ6 = 0, crab fixed; frame 6 origin")
     plt.close(fig)
     return _save_atomic(fig, path)
 
@@ -267,9 +264,7 @@ def plot_gantry_workspace(path: Path, numbers: dict[str, Any] | None = None) -> 
 
     # Top view (world x, y)
     L, W = RUNWAY_LENGTH, GIRDER_LENGTH
-    top.add_patch(
-        Rectangle((-L / 2, -W / 2), L, W, fill=False, ec="goldenrod", lw=2, label="frame (runway beams)")
-    )
+    top.add_patch(Rectangle((-L / 2, -W / 2), L, W, fill=False, ec="goldenrod", lw=2, label="frame (runway beams)"))
     for sx in (-1, 1):
         for sy in (-1, 1):
             top.add_patch(
@@ -304,18 +299,14 @@ def plot_gantry_workspace(path: Path, numbers: dict[str, Any] | None = None) -> 
     p_any = fk(_gantry_q(_sample_arm(20000, seed=1)))[:, :3, 3]
     _, p_down = gripper_down_grid(121)
     side.scatter(np.hypot(p_any[:, 0], p_any[:, 1]), p_any[:, 2], s=1, c="0.75", label="tcp, any orientation")
-    side.scatter(
-        np.hypot(p_down[:, 0], p_down[:, 1]), p_down[:, 2], s=2, c="tab:green", label="tcp, gripper down"
-    )
+    side.scatter(np.hypot(p_down[:, 0], p_down[:, 1]), p_down[:, 2], s=2, c="tab:green", label="tcp, gripper down")
     lo, hi = nums["tcp_height_gripper_down_min_m"], nums["tcp_height_gripper_down_max_m"]
     for z, txt in ((lo, "lowest"), (hi, "highest")):
         side.axhline(z, color="tab:green", ls="--", lw=1)
         side.text(0.42, z, f"{txt}, gripper down: {z * 1000:.0f} mm", va="bottom", ha="right", fontsize=8)
     side.axhline(0.0, color="k", lw=1.5)
     side.axhline(ARM_BASE_HEIGHT, color="tab:blue", ls=":", lw=1)
-    side.text(
-        0.42, ARM_BASE_HEIGHT, "arm base (frame 0)", va="bottom", ha="right", fontsize=8, color="tab:blue"
-    )
+    side.text(0.42, ARM_BASE_HEIGHT, "arm base (frame 0)", va="bottom", ha="right", fontsize=8, color="tab:blue")
     side.axhline(FRAME_HEIGHT, color="goldenrod", lw=1)
     side.text(0.42, FRAME_HEIGHT, "top of the frame", va="bottom", ha="right", fontsize=8, color="goldenrod")
     side.set_xlim(0, 0.43)

@@ -57,11 +57,7 @@ def _reset(env: gymnasium.Env, rng: np.random.Generator) -> None:
     if u.sim.has_object and rng.uniform() < 0.5:
         # the box right under the home tcp, or anywhere: grasps, squeezes and drops happen
         home_tcp = env.reset(seed=0)[0]["observation"][gantry_env.envs.OBS_SLICES["tcp_pos"]]
-        xy = (
-            home_tcp[:2]
-            if rng.uniform() < 0.5
-            else rng.uniform(pick_and_place.FLOOR_LOW, pick_and_place.FLOOR_HIGH)
-        )
+        xy = home_tcp[:2] if rng.uniform() < 0.5 else rng.uniform(pick_and_place.FLOOR_LOW, pick_and_place.FLOOR_HIGH)
         xy = np.clip(xy, pick_and_place.FLOOR_LOW, pick_and_place.FLOOR_HIGH)
         options = {"object": np.array([*xy, C.OBJECT_HALF_SIZE])}
     env.reset(seed=int(rng.integers(2**31)), options=options)
@@ -94,9 +90,7 @@ def fuzz(env_id: str, control_type: str, n_steps: int, seed: int) -> dict[str, f
         assert ((f >= f_low) & (f <= f_high)).all(), f"finger out of range at {where}: {f.tolist()}"
         if sim.has_object:
             p = sim.object_qpos[:3]
-            assert abs(p[0]) < WORLD_HALF_WIDTH and abs(p[1]) < WORLD_HALF_WIDTH, (
-                f"box left the world at {where}: {p}"
-            )
+            assert abs(p[0]) < WORLD_HALF_WIDTH and abs(p[1]) < WORLD_HALF_WIDTH, f"box left the world at {where}: {p}"
             assert p[2] > z_min_allowed, f"box sank into the floor at {where}: z={p[2]:.4f} m"
             assert p[2] < 3.0, f"box flew away at {where}: {p}"
             stats["box_z_min"] = min(stats["box_z_min"], float(p[2]))

@@ -28,12 +28,8 @@ from gantry_env.tasks import pick_and_place, reach
 CONTROL_TYPES = ("ee", "joints")
 CASES = [(env_id, ct) for env_id in gantry_env.ENV_IDS for ct in CONTROL_TYPES]
 CASE_IDS = [f"{env_id}-{ct}" for env_id, ct in CASES]
-SPARSE_IDS = [
-    i for i in gantry_env.ENV_IDS if gantry_env.registration.ENV_SPECS[i][0]["reward_type"] == "sparse"
-]
-DENSE_IDS = [
-    i for i in gantry_env.ENV_IDS if gantry_env.registration.ENV_SPECS[i][0]["reward_type"] == "dense"
-]
+SPARSE_IDS = [i for i in gantry_env.ENV_IDS if gantry_env.registration.ENV_SPECS[i][0]["reward_type"] == "sparse"]
+DENSE_IDS = [i for i in gantry_env.ENV_IDS if gantry_env.registration.ENV_SPECS[i][0]["reward_type"] == "dense"]
 
 
 def task_of(env_id: str) -> str:
@@ -182,9 +178,7 @@ def test_reset_does_not_depend_on_history(env_id: str, control_type: str) -> Non
     assert_same_state(s_used, s_fresh)
     # and the episodes that follow are the same (no hidden state: warm starts, rate limiters, ...)
     actions = random_actions(used.action_space, 15, seed=4)
-    for (ob1, r1, *_, in1), (ob2, r2, *_, in2) in zip(
-        rollout(used, actions), rollout(fresh, actions), strict=True
-    ):
+    for (ob1, r1, *_, in1), (ob2, r2, *_, in2) in zip(rollout(used, actions), rollout(fresh, actions), strict=True):
         assert_same_obs(ob1, ob2)
         assert r1 == r2
         assert_same_info(in1, in2)
@@ -218,9 +212,7 @@ def test_reset_options_set_exactly(env_id: str, control_type: str) -> None:
     obs, info = env.reset(seed=0, options=opts)
     np.testing.assert_array_equal(obs["desired_goal"], opts["goal"])
     np.testing.assert_array_equal(u.model.site_pos[u.sim.site_target], opts["goal"])
-    np.testing.assert_array_equal(
-        u.data.site_xpos[u.sim.site_target], opts["goal"]
-    )  # marker after mj_forward
+    np.testing.assert_array_equal(u.data.site_xpos[u.sim.site_target], opts["goal"])  # marker after mj_forward
     if "object" in opts:
         np.testing.assert_array_equal(obs["achieved_goal"], opts["object"])
         np.testing.assert_array_equal(u.sim.object_qpos[:3], opts["object"])
@@ -299,9 +291,7 @@ def test_reset_invalid_options_raise_and_leave_state(env_id: str) -> None:
 # --------------------------------------------------------------------------------------------------
 # Rewards
 # --------------------------------------------------------------------------------------------------
-def _collect(
-    env: gymnasium.Env, n: int, seed: int
-) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]], list[float]]:
+def _collect(env: gymnasium.Env, n: int, seed: int) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]], list[float]]:
     """n transitions of the scripted policy with some noise (grasps happen in pick-and-place)."""
     policy = make_scripted_policy(env)
     rng = np.random.default_rng(seed)
@@ -350,9 +340,7 @@ def test_compute_reward_batched_equals_per_sample(env_id: str, control_type: str
     )
     np.testing.assert_allclose(batch_2d.ravel(), per_sample, rtol=0, atol=1e-12)
     if task_of(env_id) == "pick_and_place":
-        assert any(i["grasped"] for i in infos), (
-            "the scripted rollout never grasped: the test covers too little"
-        )
+        assert any(i["grasped"] for i in infos), "the scripted rollout never grasped: the test covers too little"
 
 
 @pytest.mark.parametrize("env_id", SPARSE_IDS)
@@ -407,9 +395,7 @@ def test_dense_reward_is_sum_of_terms(env_id: str, control_type: str) -> None:
 def test_dense_weights_scale_terms() -> None:
     """Each ``<term>_weight`` argument scales exactly its term."""
     base = gymnasium.make("GantryPickAndPlaceDense-v0")
-    scaled = gymnasium.make(
-        "GantryPickAndPlaceDense-v0", reach_weight=2.0, place_weight=0.5, grasp_weight=0.0
-    )
+    scaled = gymnasium.make("GantryPickAndPlaceDense-v0", reach_weight=2.0, place_weight=0.5, grasp_weight=0.0)
     _, _, i_base, _ = _collect(base, 90, seed=4)
     _, _, i_scaled, _ = _collect(scaled, 90, seed=4)
     for a, b in zip(i_base, i_scaled, strict=True):
@@ -582,9 +568,7 @@ def test_default_camera_shows_whole_gantry() -> None:
     geoms = [g for g in range(m.ngeom) if m.geom_type[g] != mujoco.mjtGeom.mjGEOM_PLANE]
     pts = [d.geom_xpos[geoms]]
     hx, hy = C.RUNWAY_LENGTH / 2, C.GIRDER_LENGTH / 2 + C.BEAM_SIZE / 2
-    pts.append(
-        np.array([[sx * hx, sy * hy, z] for sx in (-1, 1) for sy in (-1, 1) for z in (0.0, C.FRAME_HEIGHT)])
-    )
+    pts.append(np.array([[sx * hx, sy * hy, z] for sx in (-1, 1) for sy in (-1, 1) for z in (0.0, C.FRAME_HEIGHT)]))
     # and the gantry moved to the corners of its travel
     uvd = _project(m, d, cam, np.concatenate(pts), W, H)
     for gx in C.GIRDER_X_RANGE:
@@ -636,9 +620,7 @@ def test_pickle_round_trip_steps_identically(env_id: str, control_type: str) -> 
     assert u.sim.data is u.data and u.sim.model is u.model, "the clone's accessors point at another MjData"
     assert_same_state(sim_state(env), sim_state(clone))
     actions = random_actions(env.action_space, 20, seed=2)
-    for (ob1, r1, *_, i1), (ob2, r2, *_, i2) in zip(
-        rollout(env, actions), rollout(clone, actions), strict=True
-    ):
+    for (ob1, r1, *_, i1), (ob2, r2, *_, i2) in zip(rollout(env, actions), rollout(clone, actions), strict=True):
         assert_same_obs(ob1, ob2)
         assert r1 == r2
         assert_same_info(i1, i2)
@@ -672,9 +654,7 @@ def test_sb3_subproc_vec_env(env_id: str) -> None:
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    venv = make_vec_env(
-        env_id, n_envs=2, seed=0, vec_env_cls=SubprocVecEnv, vec_env_kwargs={"start_method": "fork"}
-    )
+    venv = make_vec_env(env_id, n_envs=2, seed=0, vec_env_cls=SubprocVecEnv, vec_env_kwargs={"start_method": "fork"})
     try:
         obs = venv.reset()
         assert obs["observation"].shape[0] == 2
@@ -682,9 +662,9 @@ def test_sb3_subproc_vec_env(env_id: str) -> None:
             obs, rew, done, infos = venv.step(np.stack([venv.action_space.sample() for _ in range(2)]))
         assert rew.shape == (2,) and len(infos) == 2
         # what HER does through a vector env
-        r = venv.env_method(
-            "compute_reward", obs["achieved_goal"], obs["desired_goal"], np.array(infos), indices=[0]
-        )[0]
+        r = venv.env_method("compute_reward", obs["achieved_goal"], obs["desired_goal"], np.array(infos), indices=[0])[
+            0
+        ]
         np.testing.assert_allclose(r, rew, atol=1e-12)
     finally:
         venv.close()

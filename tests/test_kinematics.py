@@ -94,9 +94,7 @@ def _so3_log(R: np.ndarray) -> np.ndarray:
     """Rotation vector of R (..., 3, 3) -> (..., 3); angles well below pi."""
     cos = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
     angle = np.arccos(cos)
-    vee = np.stack(
-        [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1
-    )
+    vee = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1)
     sinc = np.where(angle < 1e-8, 1.0, np.sin(angle) / np.where(angle < 1e-8, 1.0, angle))
     return vee / (2.0 * sinc[..., None])
 
@@ -110,9 +108,7 @@ def test_report_positions(check) -> None:  # noqa: ANN001
     np.testing.assert_allclose(p_mm, check.position_mm, atol=TOL_REPORT_MM)
 
 
-@pytest.mark.parametrize(
-    "check", [c for c in REPORT_FK_CHECKS if c.rotation is not None], ids=lambda c: c.name
-)
+@pytest.mark.parametrize("check", [c for c in REPORT_FK_CHECKS if c.rotation is not None], ids=lambda c: c.name)
 def test_report_printed_rotations(check) -> None:  # noqa: ANN001
     np.testing.assert_allclose(K.arm_fk(check.q)[:3, :3], check.rotation, atol=1e-12)
 
@@ -173,9 +169,7 @@ def test_fast_path_equals_reference_chain() -> None:
     np.testing.assert_allclose(J, J_ref, atol=1e-13)
     np.testing.assert_allclose(K.arm_fk(Q[:, 2:]), K.arm_fk_all(Q[:, 2:])[:, 5], atol=1e-13)
     T0 = K.arm_fk_all(Q[:, 2:])
-    np.testing.assert_allclose(
-        K.arm_jacobian(Q[:, 2:]), K._jacobian_of_point(T0, T0[:, 5, :3, 3]), atol=1e-13
-    )
+    np.testing.assert_allclose(K.arm_jacobian(Q[:, 2:]), K._jacobian_of_point(T0, T0[:, 5, :3, 3]), atol=1e-13)
 
 
 @settings(max_examples=150, deadline=None)
@@ -347,9 +341,7 @@ def test_mjcf_kinematic_constants_agree(model: mujoco.MjModel, data: mujoco.MjDa
         _set_q(model, data, q)
         wrist, tcp = data.site(SITE_WRIST), data.site(SITE_TCP)
         assert np.linalg.norm(tcp.xpos - wrist.xpos) == pytest.approx(TOOL_LENGTH, abs=1e-12)
-        np.testing.assert_allclose(
-            tcp.xpos - wrist.xpos, TOOL_LENGTH * wrist.xmat.reshape(3, 3)[:, 2], atol=1e-12
-        )
+        np.testing.assert_allclose(tcp.xpos - wrist.xpos, TOOL_LENGTH * wrist.xmat.reshape(3, 3)[:, 2], atol=1e-12)
         np.testing.assert_allclose(data.site(SITE_ARM_BASE).xpos[:2], q[:2], atol=1e-12)
     for i, name in enumerate(JOINTS):
         j = model.joint(name)

@@ -57,9 +57,7 @@ class Axes:
 def warnings_of(d: mujoco.MjData) -> dict[str, int]:
     """The MuJoCo warnings raised so far, by name (empty when none)."""
     return {
-        mujoco.mjtWarning(i).name: int(d.warning[i].number)
-        for i in range(len(d.warning))
-        if d.warning[i].number > 0
+        mujoco.mjtWarning(i).name: int(d.warning[i].number) for i in range(len(d.warning)) if d.warning[i].number > 0
     }
 
 

@@ -63,9 +63,7 @@ def test_wrist_cannot_point_down_once_the_forearm_is_past_horizontal() -> None:
     excess = np.radians(20.0)
     q4, q5 = np.meshgrid(np.linspace(-np.pi, np.pi, 181), np.linspace(ARM_LOWER[4], ARM_UPPER[4], 91))
     n = q4.size
-    qa = np.column_stack(
-        [np.zeros(n), np.full(n, np.pi / 2), np.full(n, excess), q4.ravel(), q5.ravel(), np.zeros(n)]
-    )
+    qa = np.column_stack([np.zeros(n), np.full(n, np.pi / 2), np.full(n, excess), q4.ravel(), q5.ravel(), np.zeros(n)])
     cos_to_down = fk(_q8(qa))[:, :3, 2] @ DOWN
     best = np.arccos(np.clip(cos_to_down.max(), -1, 1))
     assert best == pytest.approx(excess, abs=np.radians(1.0))

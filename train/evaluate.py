@@ -36,9 +36,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(
-        prog=PROG, description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+    p = _Parser(prog=PROG, description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--env", help="env id (one of gantry_env.ENV_IDS); a model's sidecar JSON can give it")
     p.add_argument("--policy", required=True, help="'scripted' or the path of an SB3 model .zip")
     p.add_argument("--episodes", type=int, default=100, help="number of episodes (default 100)")
@@ -54,12 +52,8 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="SB3 algorithm of the model where the zip does not tell (sac, tqc, ppo, ...)",
     )
-    p.add_argument(
-        "--video", default=None, metavar="FILE", help="MP4 of the first episode (GIF without ffmpeg)"
-    )
-    p.add_argument(
-        "--video-size", default="480x480", metavar="WxH", help="video frame size (default 480x480)"
-    )
+    p.add_argument("--video", default=None, metavar="FILE", help="MP4 of the first episode (GIF without ffmpeg)")
+    p.add_argument("--video-size", default="480x480", metavar="WxH", help="video frame size (default 480x480)")
     p.add_argument("--max-steps", type=int, default=None, help="override the registered episode limit")
     p.add_argument("--out", default=None, metavar="FILE.json", help="results JSON (and FILE.md beside it)")
     p.add_argument("--no-episodes", action="store_true", help="leave the per-episode list out of the JSON")
@@ -95,9 +89,7 @@ def run(args: argparse.Namespace) -> int:
         side_ct = side.get("control_type")
         if side_ct is not None and control_type is not None and side_ct != control_type:
             side_path = path.with_suffix(".json")
-            raise GantryValueError(
-                f"--control-type {control_type} contradicts {side_path} (control_type={side_ct!r})"
-            )
+            raise GantryValueError(f"--control-type {control_type} contradicts {side_path} (control_type={side_ct!r})")
         control_type = control_type or side_ct
         side_env = side.get("env_id")
         if env_id is None or env_id == side_env:  # the env it was trained on: with its env_kwargs

@@ -56,6 +56,7 @@ class Task(ABC):
     #: keys ``reset(options=...)`` accepts
     option_keys: tuple[str, ...] = ("goal",)
 
+    @abstractmethod
     def check_options(self, options: Mapping[str, Any]) -> None:
         """Raise GantryValueError if an option's value is invalid (nothing is changed)."""
 
@@ -94,7 +95,9 @@ class Task(ABC):
 
     # --- helpers for options ---------------------------------------------------------------
     @staticmethod
-    def _option_vector(options: Mapping[str, Any] | None, key: str, low: FloatArray, high: FloatArray) -> FloatArray | None:
+    def _option_vector(
+        options: Mapping[str, Any] | None, key: str, low: FloatArray, high: FloatArray
+    ) -> FloatArray | None:
         if not options or key not in options or options[key] is None:
             return None
         v = np.asarray(options[key], dtype=np.float64)

@@ -21,7 +21,9 @@ class Reach(Task):
     obs_size = 0
     reward_terms = ("distance",)
 
-    def __init__(self, reward_type: str = "sparse", distance_threshold: float = 0.05, distance_weight: float = 1.0) -> None:
+    def __init__(
+        self, reward_type: str = "sparse", distance_threshold: float = 0.05, distance_weight: float = 1.0
+    ) -> None:
         super().__init__(reward_type, distance_threshold)
         self.distance_weight = float(distance_weight)
         self._empty = np.zeros(0)
