@@ -124,6 +124,12 @@ PAD_FRICTION = (1.5, 0.05, 0.001)  # sliding, torsional, rolling
 PAD_SOLREF = (0.01, 1.0)  # [s] contact time constant (>= 2 timesteps), damping ratio
 
 
+# Joint limits stiffer than MuJoCo's default (0.02 s): the fuzz pressed the pads on the box hard
+# enough to push the fingers 15 mm past their range; time constant >= 2 timesteps.
+LIMIT_SOLREF = (0.005, 1.0)
+LIMIT_SOLIMP = (0.95, 0.99, 0.001)
+
+
 def _axis_defaults() -> str:
     """One default class per axis kind: the joint's physics and the servo's gains."""
     joint_extra = {
@@ -137,7 +143,8 @@ def _axis_defaults() -> str:
     for cls, sv in SERVOS.items():
         out.append(
             f'      <default class="{cls}">\n'
-            f'        <joint {joint_extra[cls]} armature="{_f(sv.armature)}" damping="{_f(sv.damping)}"/>\n'
+            f'        <joint {joint_extra[cls]} armature="{_f(sv.armature)}" damping="{_f(sv.damping)}"\n'
+            f'               solreflimit="{_v(LIMIT_SOLREF)}" solimplimit="{_v(LIMIT_SOLIMP)}"/>\n'
             f'        <position kp="{_f(sv.kp)}" kv="{_f(sv.kv)}"/>\n'
             f"      </default>"
         )
