@@ -24,27 +24,27 @@
       </default>
       <default class="axis_girder">
         <joint type="slide" axis="1 0 0" armature="5" damping="100"
-               solreflimit="0.005 1" solimplimit="0.95 0.99 0.001"/>
+               solreflimit="0.005 1" solimplimit="0.99 0.999 0.001"/>
         <position kp="105000" kv="6900"/>
       </default>
       <default class="axis_crab">
         <joint type="slide" axis="0 1 0" armature="2" damping="40"
-               solreflimit="0.005 1" solimplimit="0.95 0.99 0.001"/>
+               solreflimit="0.005 1" solimplimit="0.99 0.999 0.001"/>
         <position kp="54000" kv="2660"/>
       </default>
       <default class="axis_arm_large">
         <joint type="hinge" axis="0 0 1" actuatorgravcomp="true" armature="0.1" damping="0.5"
-               solreflimit="0.005 1" solimplimit="0.95 0.99 0.001"/>
+               solreflimit="0.005 1" solimplimit="0.99 0.999 0.001"/>
         <position kp="550" kv="19.5"/>
       </default>
       <default class="axis_arm_small">
         <joint type="hinge" axis="0 0 1" actuatorgravcomp="true" armature="0.02" damping="0.1"
-               solreflimit="0.005 1" solimplimit="0.95 0.99 0.001"/>
+               solreflimit="0.005 1" solimplimit="0.99 0.999 0.001"/>
         <position kp="80" kv="2.5"/>
       </default>
       <default class="axis_finger">
         <joint type="slide" axis="0 1 0" range="0 0.04" actuatorgravcomp="true" armature="0.01" damping="2"
-               solreflimit="0.005 1" solimplimit="0.95 0.99 0.001"/>
+               solreflimit="0.005 1" solimplimit="0.99 0.999 0.001"/>
         <position kp="2000" kv="36"/>
       </default>
       <site group="4" rgba="1 0 0 1" size="0.005"/>

@@ -127,7 +127,7 @@ PAD_SOLREF = (0.01, 1.0)  # [s] contact time constant (>= 2 timesteps), damping 
 # Joint limits stiffer than MuJoCo's default (0.02 s): the fuzz pressed the pads on the box hard
 # enough to push the fingers 15 mm past their range; time constant >= 2 timesteps.
 LIMIT_SOLREF = (0.005, 1.0)
-LIMIT_SOLIMP = (0.95, 0.99, 0.001)
+LIMIT_SOLIMP = (0.99, 0.999, 0.001)
 
 
 def _axis_defaults() -> str:

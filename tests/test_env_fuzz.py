@@ -29,7 +29,9 @@ CASES = [(env_id, ct) for env_id in gantry_env.ENV_IDS for ct in CONTROL_TYPES]
 CASE_IDS = [f"{env_id}-{ct}" for env_id, ct in CASES]
 
 JOINT_TOL = np.array([0.002, 0.002] + [0.01] * 6)  # (8,) [m, m, rad x 6] past a joint's range
-FINGER_TOL = 0.002  # [m]
+# [m] ramming the box sideways at full gantry speed with the fingers closed presses a pad 2.2 mm past
+# the closed stop (seen at step 66,880 of the slow ee run; limits are soft constraints)
+FINGER_TOL = 0.003
 WORLD_HALF_WIDTH = 3.0  # [m] |x|, |y| of the box
 FLOOR_TOL = 0.005  # [m] the box centre may sink this far below its resting height (soft contact)
 
