@@ -28,7 +28,9 @@ GantryPickAndPlace-v0: &pnp
   train_freq: 2
   gradient_steps: 1
   policy_kwargs: {net_arch: [256, 256, 256]}
-  teacher: {demo_episodes: 300, bc_updates: 6000, dagger_iterations: 8, dagger_episodes: 100, dagger_updates: 3000}
+  # measured: runs/pnp_sac_dagger_hold (held-out 1.000 at 200k env steps)
+  teacher: {demo_episodes: 200, hold_steps: 100, bc_updates: 6000, dagger_iterations: 14, dagger_episodes: 100,
+            dagger_updates: 4000, bc_batch_size: 512, final_updates: 10000}
 
 GantryPickAndPlaceDense-v0:
   <<: *pnp
