@@ -511,6 +511,9 @@ class Run:
                 add_to_replay_buffer(model, teacher_data)
             self.checkpoint(model, "rl" if off_policy else "teacher", teacher_done=True)
         remaining = self.args.timesteps - int(model.num_timesteps)
+        freq = getattr(model, "train_freq", None)
+        if off_policy and freq is not None and getattr(freq.unit, "value", "") == "step" and freq.frequency > 1:
+            remaining -= remaining % freq.frequency  # SB3 collects train_freq steps at a time: stay within budget
         if remaining > 0 and not (self.args.teacher in ("bc", "dagger") and self.args.no_finetune):
             if not self.curve:
                 self.log_eval(model, "init")
