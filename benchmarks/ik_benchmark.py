@@ -19,11 +19,9 @@ Rows:
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from datetime import datetime, timezone
@@ -34,6 +32,7 @@ import numpy as np
 from gantry_env import constants as C
 from gantry_env import ik
 from gantry_env import kinematics as K
+from gantry_env.fileio import write_json_atomic as _write_json_atomic
 
 TOL = 1e-6  # [m] and [rad]
 TARGET_SUCCESS = 0.999
@@ -88,19 +87,6 @@ def _run(
         "iterations_max": int(iters.max()),
         "frac_with_iterations": float((iters > 0).mean()),
     }
-
-
-def _write_json_atomic(path: Path, data: object) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=2)
-            f.write("\n")
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

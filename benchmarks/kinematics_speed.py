@@ -20,11 +20,9 @@ at least 3x faster per configuration than the MuJoCo loop; a single call at most
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import statistics
-import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -34,6 +32,7 @@ import numpy as np
 
 from gantry_env import kinematics as K
 from gantry_env.constants import JOINTS, Q_LOWER, Q_UPPER, SCENE_XML, SITE_TCP, assets_dir
+from gantry_env.fileio import write_json_atomic
 
 TARGET_BATCH_SPEEDUP = 3.0  # batch per config at least this many times faster than the MuJoCo loop
 TARGET_SINGLE_US = 20.0  # one fk + jacobian call [us]
@@ -166,20 +165,6 @@ def table(res: dict) -> str:
         f"Max |analytic - MuJoCo| over the batch: {res['max_abs_diff_analytic_vs_mujoco']:.1e}."
     )
     return "\n".join(lines)
-
-
-def write_json_atomic(path: Path, obj: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(obj, f, indent=2)
-            f.write("\n")
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def main(argv: list[str] | None = None) -> dict:

@@ -34,7 +34,6 @@ import platform
 import pstats
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -44,6 +43,7 @@ import mujoco
 import numpy as np
 
 import gantry_env
+from gantry_env.fileio import write_json_atomic
 
 CONTROL_TYPES = ("ee", "joints")
 ROOT = Path(__file__).resolve().parent.parent
@@ -184,19 +184,6 @@ def profile(env_id: str, control_type: str, steps: int, seed: int, top: int = 30
     stats = pstats.Stats(prof).strip_dirs().sort_stats("tottime")
     print(f"cProfile of {steps} steps of {env_id} ({control_type}), sorted by own time:")
     stats.print_stats(top)
-
-
-def write_json_atomic(path: Path, obj: Any) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(obj, f, indent=2)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
 
 
 def markdown(result: dict[str, Any]) -> str:

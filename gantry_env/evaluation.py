@@ -30,7 +30,6 @@ os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
 import inspect  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
-import tempfile  # noqa: E402
 import time  # noqa: E402
 import zipfile  # noqa: E402
 from collections.abc import Mapping, Sequence  # noqa: E402
@@ -43,6 +42,7 @@ import numpy as np  # noqa: E402
 
 import gantry_env  # noqa: E402, F401  (registers the ids)
 from gantry_env.errors import GantryAssetError, GantryValueError  # noqa: E402
+from gantry_env.fileio import FILE_MODE, atomic_path, write_atomic  # noqa: E402, F401  (FILE_MODE re-exported)
 from gantry_env.registration import ENV_IDS, ENV_SPECS  # noqa: E402
 
 CONTROL_TYPES = ("ee", "joints")
@@ -50,7 +50,6 @@ Z95 = 1.959963984540054  # two-sided 95 % normal quantile
 #: steps-to-success percentiles reported in the distribution
 PERCENTILES = (5, 25, 50, 75, 95, 99, 100)
 HISTOGRAM_BINS = 10  # equal bins over [0, episode limit]
-FILE_MODE = 0o644  # of the files written (mkstemp makes them 0o600)
 
 #: algorithm name -> (module, class). TD3 and DDPG share a policy class (DDPG is TD3 with one update
 #: delay and no target noise), PPO/A2C/TRPO share ActorCriticPolicy: told apart by the saved data.
@@ -306,23 +305,6 @@ def _json_clean(x: Any) -> Any:
 # --------------------------------------------------------------------------------------------------
 # atomic writing
 # --------------------------------------------------------------------------------------------------
-def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> Path:
-    """Write ``data`` to ``path`` through a temp file in the same directory and ``os.replace``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data.encode() if isinstance(data, str) else data)
-        os.chmod(tmp, FILE_MODE)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
-
-
 def write_results(result: EvalResult, out: str | os.PathLike[str], markdown: bool = True) -> tuple[Path, Path | None]:
     """Write ``out`` (JSON) and, if ``markdown``, ``out`` with suffix ``.md`` beside it; both atomic."""
     out = Path(out)
@@ -353,20 +335,11 @@ def write_video(path: str | os.PathLike[str], frames: Sequence[np.ndarray], fps:
     path = Path(path)
     if path.suffix.lower() != ".gif" and not ffmpeg_available():
         path = path.with_suffix(".gif")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         if path.suffix.lower() == ".gif":
             imageio.mimsave(tmp, list(frames), format="GIF", duration=1000.0 / fps, loop=0)
         else:
             imageio.mimsave(tmp, list(frames), fps=fps, macro_block_size=1)
-        os.chmod(tmp, FILE_MODE)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
     return path
 
 

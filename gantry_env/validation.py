@@ -39,11 +39,9 @@ previous solution: the gantry carries the long move, the arm reaches out at the 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -54,6 +52,7 @@ from numpy.typing import NDArray
 from gantry_env import kinematics as K
 from gantry_env.constants import ARM_LOWER, ARM_UPPER, DH_D, Q_LOWER, Q_UPPER
 from gantry_env.errors import GantryValueError
+from gantry_env.fileio import savefig_atomic, write_json_atomic
 from gantry_env.ik import Q_HOME, R_WORLD_TCP_DOWN, arm_ik_analytic, arm_ik_track, gantry_ik, rotation_error
 
 FloatArray = NDArray[np.float64]
@@ -312,32 +311,7 @@ def floor_line(n_points: int = 1001, *, height: float = 0.05, reach_margin: floa
 # Files and figures
 # ----------------------------------------------------------------------------------------------
 def _atomic_savefig(fig, path: Path) -> Path:  # noqa: ANN001
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, format="png", dpi=120)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
-
-
-def write_json_atomic(path: Path, data: object) -> Path:
-    """Write ``data`` as JSON to ``path`` atomically (temp file in the same folder, then os.replace)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=2)
-            f.write("\n")
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+    return savefig_atomic(fig, path, dpi=120)
 
 
 def _figure(size: tuple[float, float]):  # noqa: ANN202

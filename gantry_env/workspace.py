@@ -26,8 +26,6 @@ import argparse
 import functools
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +47,7 @@ from gantry_env.constants import (
     TOOL_LENGTH,
 )
 from gantry_env.errors import GantryValueError
+from gantry_env.fileio import savefig_atomic, write_json_atomic
 from gantry_env.kinematics import arm_fk, fk
 
 FIGURE10_PNG = "figure10_arm_workspace.png"
@@ -222,17 +221,7 @@ def _pyplot():  # noqa: ANN202
 
 
 def _save_atomic(fig: Any, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".png.tmp")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, format="png", dpi=130, bbox_inches="tight")
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return savefig_atomic(fig, path, dpi=130, bbox_inches="tight")
 
 
 def plot_figure10(path: Path) -> Path:
@@ -329,12 +318,7 @@ def write_all(out: Path) -> list[Path]:
     nums = workspace_numbers()
     paths = [plot_figure10(out / FIGURE10_PNG), plot_gantry_workspace(out / GANTRY_PNG, nums)]
     js = out / NUMBERS_JSON
-    fd, tmp = tempfile.mkstemp(dir=out, prefix=js.name, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(nums, f, indent=2)
-        f.write("\n")
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, js)
+    write_json_atomic(js, nums)
     return [*paths, js]
 
 
