@@ -58,7 +58,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import mujoco
 import numpy as np
@@ -526,17 +526,32 @@ def _wrap_revolute_full(q_arm: FloatArray) -> FloatArray:
 # ----------------------------------------------------------------------------------------------
 # The arm
 # ----------------------------------------------------------------------------------------------
-def _arm_result(
-    q: FloatArray, p_t: FloatArray, R_t: FloatArray | None, tol_pos: float, tol_rot: float, iterations: int
+def _checked_result(
+    q: FloatArray,
+    p_t: FloatArray,
+    R_t: FloatArray | None,
+    tol_pos: float,
+    tol_rot: float,
+    iterations: int,
+    fk_fn: Any,
+    lo: FloatArray,
+    hi: FloatArray,
 ) -> IKResult:
+    """The result, with ``converged`` decided by a final forward-kinematics check (never the solver's word)."""
     if not np.isfinite(q).all():
         return IKResult(q, False, math.inf, math.inf, iterations)
-    T = K.arm_fk(q)  # the final check, independent of the solver
+    T = fk_fn(q)  # the final check, independent of the solver
     pos, rot = _errors(T[:3, 3], T[:3, :3], p_t, R_t)
-    ok = pos <= tol_pos and rot <= tol_rot and _in_range(q, _ARM_LO, _ARM_HI)
+    ok = pos <= tol_pos and rot <= tol_rot and _in_range(q, lo, hi)
     q = q.copy()
     q.setflags(write=False)
     return IKResult(q, bool(ok), pos, rot, int(iterations))
+
+
+def _arm_result(
+    q: FloatArray, p_t: FloatArray, R_t: FloatArray | None, tol_pos: float, tol_rot: float, iterations: int
+) -> IKResult:
+    return _checked_result(q, p_t, R_t, tol_pos, tol_rot, iterations, K.arm_fk, _ARM_LO, _ARM_HI)
 
 
 def arm_ik(
@@ -810,12 +825,7 @@ def _finish_wrist(
 def _gantry_result(
     q: FloatArray, p_t: FloatArray, R_t: FloatArray | None, tol_pos: float, tol_rot: float, iterations: int
 ) -> IKResult:
-    T = K.fk(q)  # the final check, independent of the solver
-    pos, rot = _errors(T[:3, 3], T[:3, :3], p_t, R_t)
-    ok = pos <= tol_pos and rot <= tol_rot and _in_range(q, _Q_LO, _Q_HI)
-    q = q.copy()
-    q.setflags(write=False)
-    return IKResult(q, bool(ok), pos, rot, int(iterations))
+    return _checked_result(q, p_t, R_t, tol_pos, tol_rot, iterations, K.fk, _Q_LO, _Q_HI)
 
 
 def gantry_ik(
