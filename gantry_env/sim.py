@@ -39,10 +39,8 @@ class GantrySim:
         self.dof_adr = np.array([model.jnt_dofadr[j] for j in jids])  # (8,)
         fids = [_id(model, J, n) for n in C.FINGER_JOINTS]
         self.finger_qpos_adr = np.array([model.jnt_qposadr[j] for j in fids])  # (2,)
-        self.finger_dof_adr = np.array([model.jnt_dofadr[j] for j in fids])  # (2,)
         self.act_ids = np.array([_id(model, A, n) for n in C.ACTUATORS])  # (8,)
         self.gripper_act = _id(model, A, C.GRIPPER_ACTUATOR)
-        self.site_tcp = _id(model, S, C.SITE_TCP)
         self.site_target = _id(model, S, C.SITE_TARGET)
         # The 8 axis actuators and the gripper are contiguous in the generated model: use slices
         # (views, no copies) when that holds, index arrays otherwise.
@@ -54,9 +52,6 @@ class GantrySim:
             oj = _id(model, J, C.JOINT_OBJECT)
             self.obj_qpos = slice(int(model.jnt_qposadr[oj]), int(model.jnt_qposadr[oj]) + 7)
             self.obj_qvel = slice(int(model.jnt_dofadr[oj]), int(model.jnt_dofadr[oj]) + 6)
-            self.obj_body = _id(model, mujoco.mjtObj.mjOBJ_BODY, C.BODY_OBJECT)
-        self.ctrl_low = model.actuator_ctrlrange[self.act_ids, 0].copy()  # (8,)
-        self.ctrl_high = model.actuator_ctrlrange[self.act_ids, 1].copy()  # (8,)
         self.key_home = _id(model, mujoco.mjtObj.mjOBJ_KEY, C.KEYFRAME_HOME)
 
     # --- robot state -----------------------------------------------------------------------
