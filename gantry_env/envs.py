@@ -224,7 +224,7 @@ class GantryEnv(MujocoEnv):
             mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
         obs, info = self._observe()
         if self.reward_type == "sparse":  # what compute_reward gives, without recomputing the distance
-            reward = -float(info["distance"] >= self.task.distance_threshold)
+            reward = info["is_success"] - 1.0
         else:
             reward = 0.0
             for term, v in self.task.compute_terms(obs["achieved_goal"], obs["desired_goal"], info).items():
@@ -297,5 +297,5 @@ class GantryEnv(MujocoEnv):
         info = self.task.step_info(p_tcp, achieved, opening)
         d = achieved - desired
         info["distance"] = math.sqrt(float(d @ d))
-        info["is_success"] = float(info["distance"] < self.task.distance_threshold)
+        info["is_success"] = float(self.task.success_from_distance(info["distance"]))
         return {"observation": o, "achieved_goal": achieved, "desired_goal": desired}, info

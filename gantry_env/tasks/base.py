@@ -84,12 +84,16 @@ class Task(ABC):
     def compute_terms(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Any) -> dict[str, FloatArray]:
         """Weighted dense reward terms, vectorised over leading batch dimensions."""
 
+    def success_from_distance(self, distance: Any) -> Any:
+        """1.0 where ``distance`` [m] is below the threshold, else 0.0 (float for a float, array for an array)."""
+        return np.less(distance, self.distance_threshold) * 1.0
+
     def is_success(self, achieved_goal: FloatArray, desired_goal: FloatArray) -> FloatArray:
-        return (goal_distance(achieved_goal, desired_goal) < self.distance_threshold).astype(np.float64)
+        return self.success_from_distance(goal_distance(achieved_goal, desired_goal))
 
     def compute_reward(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Any) -> FloatArray:
-        if self.reward_type == "sparse":
-            return -(goal_distance(achieved_goal, desired_goal) >= self.distance_threshold).astype(np.float64)
+        if self.reward_type == "sparse":  # 0 on success, -1 otherwise
+            return self.success_from_distance(goal_distance(achieved_goal, desired_goal)) - 1.0
         terms = self.compute_terms(achieved_goal, desired_goal, info)
         return np.sum(list(terms.values()), axis=0)
 
