@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from gantry_env import constants as C
 from gantry_env import kinematics
 from gantry_env.errors import GantryValueError
-from gantry_env.ik import differential_ik_step
+from gantry_env.ik import Q_HOME, R_WORLD_TCP_DOWN, differential_ik_step
 from gantry_env.sim import GantrySim
 
 FloatArray = NDArray[np.float64]
@@ -50,9 +50,8 @@ class GantryRobot:
         self.control_type = control_type
         n = 4 if control_type == "ee" else 9
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
-        self.q_home = np.array(C.HOME_QPOS)  # (8,)
-        T_home, _ = kinematics.fk_and_jacobian(self.q_home)
-        self.R_down = T_home[:3, :3].copy()  # (3, 3) gripper pointing down: the home orientation
+        self.q_home = Q_HOME  # (8,) posture of the differential IK's null-space term
+        self.R_down = R_WORLD_TCP_DOWN  # (3, 3) gripper pointing down: the home orientation
         self.dq_max = C.VELOCITY_LIMIT * C.CONTROL_DT  # (8,) [m, rad] per control step
         self.max_lead = MAX_LEAD_STEPS * self.dq_max  # (8,) largest target - position
         # Targets stay TARGET_MARGIN inside the joint ranges: a servo braking from full speed at a

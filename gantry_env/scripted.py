@@ -24,8 +24,8 @@ from gantry_env import constants as C
 from gantry_env import kinematics
 from gantry_env.envs import OBS_SLICES, ROBOT_OBS_SIZE
 from gantry_env.errors import GantryValueError
-from gantry_env.ik import differential_ik_step
-from gantry_env.robot import Q_REF_LOWER, Q_REF_UPPER, GantryRobot
+from gantry_env.ik import Q_HOME, R_WORLD_TCP_DOWN, differential_ik_step
+from gantry_env.robot import Q_REF_LOWER, Q_REF_UPPER
 from gantry_env.tasks.pick_and_place import PickAndPlace
 
 FloatArray = NDArray[np.float64]
@@ -50,8 +50,8 @@ class ScriptedPolicy:
         if control_type not in ("ee", "joints"):
             raise GantryValueError(f"control_type must be 'ee' or 'joints'; got {control_type!r}")
         self.control_type = control_type
-        self.q_home = np.array(C.HOME_QPOS)
-        self.R_down = kinematics.fk(self.q_home)[:3, :3].copy()
+        self.q_home = Q_HOME
+        self.R_down = R_WORLD_TCP_DOWN
         self.dq_max = C.VELOCITY_LIMIT * C.CONTROL_DT
 
     def reset(self) -> None:
@@ -144,4 +144,4 @@ def make_scripted_policy(env: Any) -> ScriptedPolicy:
     return cls(u.control_type)
 
 
-__all__ = ["GantryRobot", "ScriptedPickAndPlace", "ScriptedPolicy", "ScriptedReach", "make_scripted_policy"]
+__all__ = ["ScriptedPickAndPlace", "ScriptedPolicy", "ScriptedReach", "make_scripted_policy"]
