@@ -29,10 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
-from gantry_env import constants as C
-from gantry_env import ik
 from gantry_env import kinematics as K
 from gantry_env.fileio import write_json_atomic as _write_json_atomic
+from gantry_env.kinematics import ik
+from gantry_env.model import constants as C
 
 TOL = 1e-6  # [m] and [rad]
 TARGET_SUCCESS = 0.999

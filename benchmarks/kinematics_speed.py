@@ -30,9 +30,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from gantry_env import kinematics as K
-from gantry_env.constants import JOINTS, Q_LOWER, Q_UPPER, SCENE_XML, SITE_TCP, assets_dir
 from gantry_env.fileio import write_json_atomic
+from gantry_env.kinematics import forward as K
+from gantry_env.model.assets import assets_dir
+from gantry_env.model.constants import JOINTS, Q_LOWER, Q_UPPER, SCENE_XML, SITE_TCP
 
 TARGET_BATCH_SPEEDUP = 3.0  # batch per config at least this many times faster than the MuJoCo loop
 TARGET_SINGLE_US = 20.0  # one fk + jacobian call [us]

@@ -22,28 +22,24 @@ module freely.
 
 from __future__ import annotations
 
+import inspect
+import json
+import math
 import os
+import time
+import zipfile
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
 
-os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco: headless rendering
-os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
+import gymnasium
+import numpy as np
 
-import inspect  # noqa: E402
-import json  # noqa: E402
-import math  # noqa: E402
-import time  # noqa: E402
-import zipfile  # noqa: E402
-from collections.abc import Mapping, Sequence  # noqa: E402
-from dataclasses import asdict, dataclass, field  # noqa: E402
-from pathlib import Path  # noqa: E402
-from typing import Any  # noqa: E402
-
-import gymnasium  # noqa: E402
-import numpy as np  # noqa: E402
-
-import gantry_env  # noqa: E402, F401  (registers the ids)
-from gantry_env.errors import GantryAssetError, GantryValueError  # noqa: E402
-from gantry_env.fileio import FILE_MODE, atomic_path, write_atomic  # noqa: E402, F401  (FILE_MODE re-exported)
-from gantry_env.registration import ENV_IDS, ENV_SPECS  # noqa: E402
+import gantry_env  # noqa: F401  (registers the ids)
+from gantry_env.errors import GantryAssetError, GantryValueError
+from gantry_env.fileio import FILE_MODE, atomic_path, write_atomic  # noqa: F401  (FILE_MODE re-exported)
+from gantry_env.registration import ENV_IDS, ENV_SPECS
 
 CONTROL_TYPES = ("ee", "joints")
 Z95 = 1.959963984540054  # two-sided 95 % normal quantile
@@ -617,7 +613,7 @@ def evaluate_policy(
     )
     try:
         if isinstance(policy, str) and policy == "scripted":
-            from gantry_env.scripted import make_scripted_policy
+            from gantry_env.policies import make_scripted_policy
 
             policy = make_scripted_policy(env)
         elif isinstance(policy, str | os.PathLike):

@@ -1,21 +1,18 @@
 """Shared fixtures of the test suite.
 
-Rendering is headless: ``MUJOCO_GL=egl`` is set (unless the caller chose a backend) before anything
-imports mujoco.
+Rendering is headless: ``import gantry_env`` (first, before anything imports mujoco) selects the
+GL backend the one way the package does (:mod:`gantry_env.rendering`).
 """
 
 from __future__ import annotations
 
-import os
+from pathlib import Path
 
-os.environ.setdefault("MUJOCO_GL", "egl")
-os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
+import pytest
 
-from pathlib import Path  # noqa: E402
-
-import pytest  # noqa: E402
-
-from gantry_env import constants as C  # noqa: E402
+import gantry_env  # noqa: F401  (first: selects the GL backend before mujoco is imported)
+from gantry_env.model import constants as C
+from gantry_env.model.assets import assets_dir as _assets_dir
 
 SCENES = (C.GANTRY_XML, C.SCENE_XML, C.PICK_AND_PLACE_XML)
 
@@ -23,7 +20,7 @@ SCENES = (C.GANTRY_XML, C.SCENE_XML, C.PICK_AND_PLACE_XML)
 @pytest.fixture(scope="session")
 def assets_dir() -> Path:
     """The directory the package loads its MJCF from (the repo's ``assets/`` in a checkout)."""
-    return C.assets_dir()
+    return _assets_dir()
 
 
 @pytest.fixture(scope="session")

@@ -20,10 +20,10 @@ import numpy as np
 import pytest
 
 import gantry_env
-from gantry_env import constants as C
 from gantry_env.envs import GantryEnv
-from gantry_env.scripted import make_scripted_policy
-from gantry_env.tasks import pick_and_place, reach
+from gantry_env.envs.tasks import pick_and_place, reach
+from gantry_env.model import constants as C
+from gantry_env.policies import make_scripted_policy
 
 CONTROL_TYPES = ("ee", "joints")
 CASES = [(env_id, ct) for env_id in gantry_env.ENV_IDS for ct in CONTROL_TYPES]

@@ -181,7 +181,7 @@ def test_markdown(scripted_reach: ev.EvalResult) -> None:
 def test_callables_and_predict_objects_and_seeds() -> None:
     import gymnasium as gym
 
-    from gantry_env.scripted import make_scripted_policy
+    from gantry_env.policies import make_scripted_policy
 
     env = gym.make(PNP)
     scripted = make_scripted_policy(env)

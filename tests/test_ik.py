@@ -7,10 +7,10 @@ import time
 import numpy as np
 import pytest
 
-from gantry_env import constants as C
-from gantry_env import ik
 from gantry_env import kinematics as K
 from gantry_env.errors import GantryValueError
+from gantry_env.kinematics import ik
+from gantry_env.model import constants as C
 
 TOL = 1e-6  # [m] and [rad]
 

@@ -12,8 +12,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gantry_env import kinematics as K
-from gantry_env.constants import (
+from gantry_env.errors import GantryValueError
+from gantry_env.kinematics import forward as K
+from gantry_env.model.assets import assets_dir
+from gantry_env.model.constants import (
     ARM_BASE_HEIGHT,
     ARM_JOINTS,
     DH_ZERO_LENGTH,
@@ -27,10 +29,8 @@ from gantry_env.constants import (
     SITE_TCP,
     SITE_WRIST,
     TOOL_LENGTH,
-    assets_dir,
 )
-from gantry_env.errors import GantryValueError
-from gantry_env.report_checks import (
+from gantry_env.report.checks import (
     FIVE_CHECKS,
     IK_START_POSE,
     REPORT_FK_CHECKS,

@@ -14,8 +14,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from gantry_env import constants as C
-from gantry_env import mjcf
+from gantry_env.model import constants as C
+from gantry_env.model import mjcf
 
 OBJ = mujoco.mjtObj
 AXES = tuple(range(len(C.JOINTS)))  # 0..7, the index of an axis in C.JOINTS / FORCE_LIMIT
@@ -110,9 +110,9 @@ def test_scene_loads(load_model, scene_name: str) -> None:
 
 @pytest.mark.parametrize("name", sorted(mjcf.FILES))
 def test_committed_assets_equal_generated(assets_dir, name: str) -> None:
-    """One source of truth: ``python -m gantry_env.mjcf`` rewrites assets/ to exactly this."""
+    """One source of truth: ``python -m gantry_env.model.mjcf`` rewrites assets/ to exactly this."""
     committed = (assets_dir / name).read_text()
-    assert committed == mjcf.FILES[name](), f"assets/{name} is stale: run `python -m gantry_env.mjcf`"
+    assert committed == mjcf.FILES[name](), f"assets/{name} is stale: run `python -m gantry_env.model.mjcf`"
 
 
 def test_scene_includes_robot(assets_dir) -> None:

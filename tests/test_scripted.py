@@ -13,7 +13,7 @@ import pytest
 
 import gantry_env
 from gantry_env.envs import OBS_SLICES
-from gantry_env.scripted import ScriptedPickAndPlace, ScriptedReach, make_scripted_policy
+from gantry_env.policies import ScriptedPickAndPlace, ScriptedReach, make_scripted_policy
 
 CONTROL_TYPES = ("ee", "joints")
 SEEDS = range(6)  # per id and control type in the default suite

@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from gantry_env import constants as C
 from gantry_env import kinematics as K
-from gantry_env import validation as V
 from gantry_env.errors import GantryValueError
+from gantry_env.model import constants as C
+from gantry_env.report import validation as V
 
 
 @pytest.fixture(scope="module")

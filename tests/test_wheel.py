@@ -1,7 +1,7 @@
 """The package works when installed from its wheel, not only from the source tree.
 
 The MJCF lives in the repo's ``assets/``; hatchling's force-include puts it into the wheel as
-``gantry_env/assets/`` and ``constants.assets_dir()`` looks there first. These tests build the wheel,
+``gantry_env/assets/`` and ``gantry_env.model.assets.assets_dir()`` looks there first. These tests build the wheel,
 install it into a bare folder and load the model from it in a fresh interpreter whose working
 directory is outside the repo, so a wheel without the assets (or an ``assets_dir()`` that only
 knows the source tree) fails them.
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from gantry_env import constants as C
+from gantry_env.model import constants as C
 
 REPO = Path(__file__).resolve().parent.parent
 MJCF_FILES = (C.GANTRY_XML, C.SCENE_XML, C.PICK_AND_PLACE_XML)
@@ -30,8 +30,9 @@ PROBE = f"""
 import json, sys
 import mujoco
 import gantry_env
-from gantry_env import constants as C
-d = C.assets_dir()
+from gantry_env.model import constants as C
+from gantry_env.model.assets import assets_dir
+d = assets_dir()
 loaded = {{}}
 for name in {list(MJCF_FILES)!r}:
     m = mujoco.MjModel.from_xml_path(str(d / name))
@@ -67,7 +68,7 @@ def test_wheel_contains_the_assets(wheel: Path) -> None:
     names = set(zipfile.ZipFile(wheel).namelist())
     for name in MJCF_FILES:
         assert f"gantry_env/{C.ASSETS_DIR_NAME}/{name}" in names, f"{name} missing from {wheel.name}"
-    assert "gantry_env/__init__.py" in names and "gantry_env/constants.py" in names
+    assert "gantry_env/__init__.py" in names and "gantry_env/model/constants.py" in names
     # The committed files, byte for byte (the wheel ships what tests/test_model.py checked).
     with zipfile.ZipFile(wheel) as z:
         for name in MJCF_FILES:

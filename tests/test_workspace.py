@@ -8,8 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from gantry_env import workspace as W
-from gantry_env.constants import (
+from gantry_env.errors import GantryValueError
+from gantry_env.kinematics import arm_fk, fk
+from gantry_env.model.constants import (
     ARM_LOWER,
     ARM_UPPER,
     CRAB_Y_RANGE,
@@ -18,8 +19,7 @@ from gantry_env.constants import (
     GIRDER_X_RANGE,
     TCP_ZERO_CLEARANCE,
 )
-from gantry_env.errors import GantryValueError
-from gantry_env.kinematics import arm_fk, fk
+from gantry_env.report import workspace as W
 
 DOWN = np.array([0.0, 0.0, -1.0])
 

@@ -29,19 +29,19 @@ def main(argv: list[str] | None = None) -> None:
 
     _section("1. Forward kinematics against the report's numbers")
     from gantry_env.evaluation import write_atomic
-    from gantry_env.report_checks import fk_check_markdown
+    from gantry_env.report.checks import fk_check_markdown
 
     table = fk_check_markdown()
     print(table)
     print(f"-> {write_atomic(out / 'fk_table.md', table + chr(10))}")
 
     _section("2. The report's circle (IK) and a straight tcp line across the floor")
-    from gantry_env import validation
+    from gantry_env.report import validation
 
     validation.main(["--out", str(out / "validation")])
 
     _section("3. Workspace: the report's figure 10 and the whole gantry's")
-    from gantry_env import workspace
+    from gantry_env.report import workspace
 
     workspace.main(["--out", str(out / "workspace")])
 

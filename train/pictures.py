@@ -15,7 +15,7 @@ import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 
 import gantry_env  # noqa: E402,F401
-from gantry_env.scripted import make_scripted_policy  # noqa: E402
+from gantry_env.policies import make_scripted_policy  # noqa: E402
 
 
 def _save_png(img: np.ndarray, path: Path) -> Path:

@@ -23,7 +23,7 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 
-from gantry_env.scripted import make_scripted_policy
+from gantry_env.policies import make_scripted_policy
 
 OBS_KEYS = ("observation", "achieved_goal", "desired_goal")
 

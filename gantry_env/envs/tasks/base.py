@@ -9,8 +9,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from gantry_env.envs.sim import GantrySim
 from gantry_env.errors import GantryValueError
-from gantry_env.sim import GantrySim
 
 FloatArray = NDArray[np.float64]
 REWARD_TYPES = ("sparse", "dense")

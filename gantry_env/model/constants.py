@@ -9,8 +9,6 @@ analytic kinematics equal MuJoCo's at random configurations.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
 # --------------------------------------------------------------------------------------------
@@ -149,16 +147,3 @@ for _a in (TCP_WORKSPACE_LOW, TCP_WORKSPACE_HIGH):
 OBJECT_HALF_SIZE = 0.0225  # [m]
 OBJECT_MASS = 0.1  # [kg]
 
-
-def assets_dir() -> Path:
-    """Directory holding the MJCF files: inside the package in a wheel, ``assets/`` in the repo."""
-    here = Path(__file__).resolve().parent
-    for candidate in (here / ASSETS_DIR_NAME, here.parent / ASSETS_DIR_NAME):
-        if (candidate / GANTRY_XML).is_file():
-            return candidate
-    from gantry_env.errors import GantryAssetError
-
-    raise GantryAssetError(
-        f"gantry-env's MJCF files ({GANTRY_XML}, {SCENE_XML}) were found neither in "
-        f"{here / ASSETS_DIR_NAME} (installed wheel) nor in {here.parent / ASSETS_DIR_NAME} (source tree)"
-    )

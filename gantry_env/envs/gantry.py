@@ -12,12 +12,13 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 
-from gantry_env import constants as C
 from gantry_env import kinematics
+from gantry_env.envs.robot import CONTROL_TYPES, GantryRobot
+from gantry_env.envs.sim import GantrySim
+from gantry_env.envs.tasks import TASKS, Task
 from gantry_env.errors import GantryValueError
-from gantry_env.robot import CONTROL_TYPES, GantryRobot
-from gantry_env.sim import GantrySim
-from gantry_env.tasks import TASKS, Task
+from gantry_env.model import constants as C
+from gantry_env.model.assets import assets_dir
 
 # q 8, qd 8, tcp position 3, tcp velocity 3, gripper opening 1, then the servo targets (joint
 # targets 8, gripper target 1): the targets are part of the state (actions move them), so observing
@@ -164,7 +165,7 @@ class GantryEnv(MujocoEnv):
         )
         MujocoEnv.__init__(
             self,
-            str(C.assets_dir() / self.task.scene_file),
+            str(assets_dir() / self.task.scene_file),
             frame_skip,
             observation_space=observation_space,
             render_mode=render_mode,

@@ -38,7 +38,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from gantry_env.constants import (
+from gantry_env.errors import GantryValueError
+from gantry_env.model.constants import (
     ARM_BASE_HEIGHT,
     DH_A,
     DH_ALPHA,
@@ -47,7 +48,6 @@ from gantry_env.constants import (
     R_WORLD_ARMBASE,
     TOOL_LENGTH,
 )
-from gantry_env.errors import GantryValueError
 
 FloatArray = NDArray[np.float64]
 

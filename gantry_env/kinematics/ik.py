@@ -64,8 +64,9 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from gantry_env import kinematics as K
-from gantry_env.constants import (
+from gantry_env.errors import GantryValueError
+from gantry_env.kinematics import forward as K
+from gantry_env.model.constants import (
     ARM_BASE_HEIGHT,
     ARM_LOWER,
     ARM_UPPER,
@@ -76,7 +77,6 @@ from gantry_env.constants import (
     Q_UPPER,
     TOOL_LENGTH,
 )
-from gantry_env.errors import GantryValueError
 
 FloatArray = NDArray[np.float64]
 

@@ -11,8 +11,8 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from gantry_env import constants as C
 from gantry_env.errors import GantryModelError
+from gantry_env.model import constants as C
 
 FloatArray = NDArray[np.float64]
 

@@ -1,6 +1,6 @@
 """The report's inverse-kinematics validation, redone: its circle, and a straight tcp line for the gantry.
 
-``python -m gantry_env.validation --out DIR`` runs both, prints the deviations and writes
+``python -m gantry_env.report.validation --out DIR`` runs both, prints the deviations and writes
 ``circle_2d.png`` / ``circle_3d.png`` (like the report's figures 8 and 9), ``circle_deviation.png``,
 ``line.png`` and ``validation.json`` to DIR (each written atomically).
 
@@ -50,10 +50,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gantry_env import kinematics as K
-from gantry_env.constants import ARM_LOWER, ARM_UPPER, DH_D, Q_LOWER, Q_UPPER
 from gantry_env.errors import GantryValueError
 from gantry_env.fileio import savefig_atomic, write_json_atomic
-from gantry_env.ik import Q_HOME, R_WORLD_TCP_DOWN, arm_ik_analytic, arm_ik_track, gantry_ik, rotation_error
+from gantry_env.kinematics.ik import Q_HOME, R_WORLD_TCP_DOWN, arm_ik_analytic, arm_ik_track, gantry_ik, rotation_error
+from gantry_env.model.constants import ARM_LOWER, ARM_UPPER, DH_D, Q_LOWER, Q_UPPER
 
 FloatArray = NDArray[np.float64]
 
@@ -376,7 +376,7 @@ def plot_circle(result: CircleResult, out_dir: str | os.PathLike[str], method: s
 
 def plot_line(result: LineResult, out_dir: str | os.PathLike[str]) -> list[Path]:
     """Top view of the tcp line and the gantry's path, and the deviation along it; PNG paths."""
-    from gantry_env.constants import GIRDER_LENGTH, RUNWAY_LENGTH
+    from gantry_env.model.constants import GIRDER_LENGTH, RUNWAY_LENGTH
 
     out = Path(out_dir)
     fig = _figure((12.0, 5.0))
@@ -416,7 +416,7 @@ def plot_line(result: LineResult, out_dir: str | os.PathLike[str]) -> list[Path]
 # Command line
 # ----------------------------------------------------------------------------------------------
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m gantry_env.validation", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m gantry_env.report.validation", description=__doc__.split("\n")[0])
     ap.add_argument("--out", required=True, help="folder for the PNG files and validation.json")
     ap.add_argument("--circle-points", type=int, default=3600, help="targets on the circle (both arcs)")
     ap.add_argument("--line-points", type=int, default=1001, help="targets on the line")

@@ -12,7 +12,7 @@ printed rotations of checks 2 and 3 are recorded too. The matrix printed for che
 check 4's (its translation column reads (0, 11.5, 270.99), not the position the report gives next to
 it); its rotation happens to be the right one for theta1 = 90 deg as well, but it is not used.
 
-``python -m gantry_env.report_checks`` prints the table in Markdown.
+``python -m gantry_env.report.checks`` prints the table in Markdown.
 """
 
 from __future__ import annotations

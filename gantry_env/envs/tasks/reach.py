@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from gantry_env import constants as C
-from gantry_env.tasks.base import FloatArray, Task, goal_distance
+from gantry_env.envs.tasks.base import FloatArray, Task, goal_distance
+from gantry_env.model import constants as C
 
 #: Targets are drawn uniformly in this box [m]: the floor under the frame (the gantry must travel for
 #: most of them) and the heights the arm reaches with the gripper pointing down.

@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from gantry_env import constants as C
-from gantry_env.tasks.base import FloatArray, Task, goal_distance, info_column
+from gantry_env.envs.tasks.base import FloatArray, Task, goal_distance, info_column
+from gantry_env.model import constants as C
 
 H = C.OBJECT_HALF_SIZE
 #: Box and goal are drawn in this floor region [m] (x, y); box and goal at least MIN_SEPARATION apart.

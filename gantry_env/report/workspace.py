@@ -1,6 +1,6 @@
 """Workspace of the arm and of the whole gantry: the numbers, and figures like the report's.
 
-    python -m gantry_env.workspace [--out DIR]
+    python -m gantry_env.report.workspace [--out DIR]
 
 writes ``DIR/figure10_arm_workspace.png`` (the report's figure 10: theta1 and theta2 swept over their
 ranges, the other joints 0, the crab fixed: frame 6's origin in frame 0), ``DIR/gantry_workspace.png``
@@ -31,7 +31,10 @@ from typing import Any
 
 import numpy as np
 
-from gantry_env.constants import (
+from gantry_env.errors import GantryValueError
+from gantry_env.fileio import savefig_atomic, write_json_atomic
+from gantry_env.kinematics import arm_fk, fk
+from gantry_env.model.constants import (
     ARM_BASE_HEIGHT,
     ARM_LOWER,
     ARM_UPPER,
@@ -46,14 +49,11 @@ from gantry_env.constants import (
     RUNWAY_LENGTH,
     TOOL_LENGTH,
 )
-from gantry_env.errors import GantryValueError
-from gantry_env.fileio import savefig_atomic, write_json_atomic
-from gantry_env.kinematics import arm_fk, fk
 
 FIGURE10_PNG = "figure10_arm_workspace.png"
 GANTRY_PNG = "gantry_workspace.png"
 NUMBERS_JSON = "workspace.json"
-DEFAULT_OUT = Path(__file__).resolve().parent.parent / "docs" / "figures"
+DEFAULT_OUT = Path(__file__).resolve().parents[2] / "docs" / "figures"
 
 
 def gripper_down_arm_q(q1: Any, q2: Any, q3: Any, q6: Any = 0.0, wrist: int = 1) -> np.ndarray:

@@ -24,11 +24,11 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from gantry_env import constants as C
 from gantry_env import kinematics
+from gantry_env.envs.sim import GantrySim
 from gantry_env.errors import GantryValueError
-from gantry_env.ik import Q_HOME, R_WORLD_TCP_DOWN, differential_ik_step
-from gantry_env.sim import GantrySim
+from gantry_env.kinematics.ik import Q_HOME, R_WORLD_TCP_DOWN, differential_ik_step
+from gantry_env.model import constants as C
 
 FloatArray = NDArray[np.float64]
 

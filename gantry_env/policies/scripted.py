@@ -20,13 +20,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gantry_env import constants as C
 from gantry_env import kinematics
 from gantry_env.envs import OBS_SLICES, ROBOT_OBS_SIZE
+from gantry_env.envs.robot import Q_REF_LOWER, Q_REF_UPPER
+from gantry_env.envs.tasks.pick_and_place import PickAndPlace
 from gantry_env.errors import GantryValueError
-from gantry_env.ik import Q_HOME, R_WORLD_TCP_DOWN, differential_ik_step
-from gantry_env.robot import Q_REF_LOWER, Q_REF_UPPER
-from gantry_env.tasks.pick_and_place import PickAndPlace
+from gantry_env.kinematics.ik import Q_HOME, R_WORLD_TCP_DOWN, differential_ik_step
+from gantry_env.model import constants as C
 
 FloatArray = NDArray[np.float64]
 H = C.OBJECT_HALF_SIZE

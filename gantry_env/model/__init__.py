@@ -1,0 +1,1 @@
+"""The robot model: every name and number, the MJCF builder, where the generated XML lives."""
