@@ -3,8 +3,6 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
-export MUJOCO_GL ?= egl
-export PYOPENGL_PLATFORM ?= egl
 
 .PHONY: venv demo test test-slow lint bench clean
 

@@ -94,6 +94,7 @@
         <geom name="crab_hanger_px" class="visual" size="0.008 0.07 0.11893" pos="0.052 0 0.58393" material="dark"/>
         <geom name="crab_hanger_nx" class="visual" size="0.008 0.07 0.11893" pos="-0.052 0 0.58393" material="dark"/>
         <geom name="crab_plate" class="visual" size="0.07 0.07 0.01" pos="0 0 0.475" material="dark"/>
+        <camera name="follow" mode="targetbody" target="gripper" pos="0.55 -0.55 0.45"/>
 
         <body name="base_column" pos="0 0 0.465" gravcomp="1">
           <inertial pos="0 0 -0.041995" mass="0.9" diaginertia="0.000576 0.000576 0.000576"/>

@@ -22,6 +22,5 @@
     <site name="target" pos="0 0 0.1" size="0.025" rgba="0.1 0.9 0.2 0.5" group="0"/>
     <camera name="overview" pos="1.85 -1.95 1.25" xyaxes="0.725464 0.68826 0 -0.239985 0.252958 0.93724"/>
     <camera name="side" pos="0 -2.6 0.5" xyaxes="1 0 0 0 0.076696 0.997054"/>
-    <camera name="tcp_cam" mode="trackcom" pos="0.6 -0.6 0.5" xyaxes="0.707107 0.707107 0 -0.301511 0.301511 0.904534"/>
   </worldbody>
 </mujoco>

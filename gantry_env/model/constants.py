@@ -31,7 +31,10 @@ BODY_CRAB = "crab"
 BODY_OBJECT = "object"  # the box of pick-and-place
 JOINT_OBJECT = "object_free"
 KEYFRAME_HOME = "home"
-CAMERA_OVERVIEW = "overview"
+CAMERA_OVERVIEW = "overview"  # fixed, the whole gantry
+CAMERA_FOLLOW = "follow"  # rides on the crab and looks at the gripper: the default of evaluation videos
+FOLLOW_CAMERA_OFFSET = (0.55, -0.55, 0.45)  # [m] from the crab frame (world-aligned, z from the floor)
+GRIPPER_BODY = "gripper"
 
 ASSETS_DIR_NAME = "assets"
 GANTRY_XML = "gantry.xml"  # the robot alone

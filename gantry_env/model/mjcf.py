@@ -263,6 +263,7 @@ def gantry_xml() -> str:
         <geom name="crab_hanger_px" class="visual" size="0.008 0.07 {_f((crab_top - cb) / 2)}" pos="{_v((gw + 0.012, 0, (crab_top + cb) / 2))}" material="dark"/>
         <geom name="crab_hanger_nx" class="visual" size="0.008 0.07 {_f((crab_top - cb) / 2)}" pos="{_v((-gw - 0.012, 0, (crab_top + cb) / 2))}" material="dark"/>
         <geom name="crab_plate" class="visual" size="0.07 0.07 0.01" pos="{_v((0, 0, cb + 0.01))}" material="dark"/>
+        <camera name="{C.CAMERA_FOLLOW}" mode="targetbody" target="{C.GRIPPER_BODY}" pos="{_v(C.FOLLOW_CAMERA_OFFSET)}"/>
 
         <body name="base_column" pos="0 0 {_f(cb)}" gravcomp="1">
           {inertial("base_column", (0, 0, -col / 2), 0.04)}
@@ -303,7 +304,7 @@ def gantry_xml() -> str:
                       <site name="{C.SITE_WRIST}"/>
                       <geom name="link6_flange" class="visual" type="cylinder" size="0.02 0.008" pos="0 0 0.01" material="arm"/>
 
-                      <body name="gripper" pos="0 0 0.018" gravcomp="1">
+                      <body name="{C.GRIPPER_BODY}" pos="0 0 0.018" gravcomp="1">
                         {inertial("gripper", (0, 0, 0.02), 0.03)}
                         <geom name="gripper_mount" class="visual" type="cylinder" size="0.016 0.009" pos="0 0 0.009" material="arm"/>
                         <geom name="gripper_palm" class="visual" size="0.02 0.05 0.012" pos="0 0 0.03" material="dark"/>
@@ -398,7 +399,6 @@ def scene_xml() -> str:
     <site name="{C.SITE_TARGET}" pos="0 0 0.1" size="0.025" rgba="0.1 0.9 0.2 0.5" group="0"/>
     <camera name="{C.CAMERA_OVERVIEW}" pos="{_v(cam)}" xyaxes="{_lookat_xyaxes(cam, look)}"/>
     <camera name="side" pos="0 -2.6 0.5" xyaxes="{_lookat_xyaxes((0, -2.6, 0.5), (0, 0, 0.3))}"/>
-    <camera name="tcp_cam" mode="trackcom" pos="0.6 -0.6 0.5" xyaxes="{_lookat_xyaxes((0.6, -0.6, 0.5), (0, 0, 0.1))}"/>
   </worldbody>
 </mujoco>
 """
