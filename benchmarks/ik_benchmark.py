@@ -32,18 +32,13 @@ import numpy as np
 from gantry_env import kinematics as K
 from gantry_env.fileio import write_json_atomic as _write_json_atomic
 from gantry_env.kinematics import ik
+from gantry_env.kinematics.so3 import rotation_error
 from gantry_env.model import constants as C
 
 TOL = 1e-6  # [m] and [rad]
 TARGET_SUCCESS = 0.999
 TARGET_MEDIAN_MS = 0.5
 RESULTS = Path(__file__).resolve().parent / "results" / "ik.json"
-
-
-def _rot_err(R_t: np.ndarray, R: np.ndarray) -> float:
-    Re = R_t @ R.T
-    s = 0.5 * np.linalg.norm([Re[2, 1] - Re[1, 2], Re[0, 2] - Re[2, 0], Re[1, 0] - Re[0, 1]])
-    return float(np.arctan2(s, 0.5 * (np.trace(Re) - 1.0)))
 
 
 def _run(
@@ -64,7 +59,7 @@ def _run(
         iters[k] = res.iterations
         T = fk(np.asarray(res.q))
         if t.shape == (4, 4):
-            pos, rot = float(np.linalg.norm(T[:3, 3] - t[:3, 3])), _rot_err(t[:3, :3], T[:3, :3])
+            pos, rot = float(np.linalg.norm(T[:3, 3] - t[:3, 3])), rotation_error(t[:3, :3], T[:3, :3])
         else:
             pos, rot = float(np.linalg.norm(T[:3, 3] - t)), 0.0
         ok = pos <= TOL and rot <= TOL and bool(np.all(res.q >= lo) and np.all(res.q <= hi))

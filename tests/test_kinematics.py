@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 from gantry_env.errors import GantryValueError
 from gantry_env.kinematics import forward as K
+from gantry_env.kinematics import so3
 from gantry_env.model.assets import assets_dir
 from gantry_env.model.constants import (
     ARM_BASE_HEIGHT,
@@ -351,3 +352,81 @@ def test_mjcf_kinematic_constants_agree(model: mujoco.MjModel, data: mujoco.MjDa
         assert j.type[0] == expected_type, name
     np.testing.assert_allclose(model.joint(GANTRY_JOINTS[0]).axis, (1, 0, 0))
     np.testing.assert_allclose(model.joint(GANTRY_JOINTS[1]).axis, (0, 1, 0))
+
+
+# ----------------------------------------------------------------------------------------------
+# SO(3) helpers (gantry_env.kinematics.so3) against MuJoCo's quaternion routines
+# ----------------------------------------------------------------------------------------------
+def _mj_rotation(w: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of the rotation vector w (3,) [rad], built by MuJoCo (axis-angle -> quat -> mat)."""
+    angle = float(np.linalg.norm(w))
+    quat, mat = np.empty(4), np.empty(9)
+    axis = w / angle if angle > 0.0 else np.array([1.0, 0.0, 0.0])
+    mujoco.mju_axisAngle2Quat(quat, axis, angle)
+    mujoco.mju_quat2Mat(mat, quat)
+    return mat.reshape(3, 3)
+
+
+def _random_rotvecs(rng: np.random.Generator, n: int) -> np.ndarray:
+    """(n, 3) rotation vectors: random axes, angles spread over [0, pi) plus the edge cases near 0 and pi."""
+    axes = rng.normal(size=(n, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    angles = rng.uniform(0.0, np.pi, n)
+    angles[:4] = (1e-12, 1e-6, np.pi - 1e-6, np.pi - 1e-9)
+    return axes * angles[:, None]
+
+
+def test_so3_exp_and_log_agree_with_mujoco() -> None:
+    for w in _random_rotvecs(np.random.default_rng(11), 300):
+        R_mj = _mj_rotation(w)
+        np.testing.assert_allclose(so3.exp(w), R_mj, atol=1e-12)
+        v, angle = so3.log(R_mj)
+        assert angle == pytest.approx(np.linalg.norm(w), abs=1e-8)
+        if angle < np.pi - 1e-4:  # the axis is unique away from pi
+            np.testing.assert_allclose(v, w, atol=1e-8)
+        np.testing.assert_allclose(so3.exp(v), R_mj, atol=1e-8)  # near pi: either axis, same rotation
+    v, angle = so3.log(np.eye(3))
+    assert angle == 0.0 and not v.any()
+    v, angle = so3.log(np.diag([1.0, -1.0, -1.0]))  # exactly pi about x
+    assert angle == pytest.approx(np.pi) and np.abs(np.abs(v) - (np.pi, 0.0, 0.0)).max() < 1e-12
+
+
+def test_so3_rotation_errors() -> None:
+    rng = np.random.default_rng(12)
+    for w in _random_rotvecs(rng, 100):
+        R = _mj_rotation(rng.normal(size=3))
+        R_t = _mj_rotation(w) @ R  # R_t = exp([w]) R: the error rotation is exp([w])
+        angle = float(np.linalg.norm(w))
+        assert so3.rotation_error(R_t, R) == pytest.approx(angle, abs=1e-7)
+        np.testing.assert_allclose(so3.rotation_error_vector(R, R_t), np.sin(angle) * w / angle, atol=1e-12)
+    with pytest.raises(GantryValueError):
+        so3.rotation_error(np.eye(4), np.eye(3))
+
+
+def test_so3_elementary_rotations_and_quaternions() -> None:
+    for t in np.linspace(-np.pi, np.pi, 13):
+        np.testing.assert_allclose(so3.rot_x(t), _mj_rotation(np.array([t, 0.0, 0.0])), atol=1e-12)
+        np.testing.assert_allclose(so3.rot_z(t), _mj_rotation(np.array([0.0, 0.0, t])), atol=1e-12)
+    for w in _random_rotvecs(np.random.default_rng(13), 100):
+        R = _mj_rotation(w)
+        quat = so3.quat_from_matrix(R)
+        assert quat[0] >= 0.0 and np.linalg.norm(quat) == pytest.approx(1.0, abs=1e-12)
+        mat = np.empty(9)
+        mujoco.mju_quat2Mat(mat, quat)
+        np.testing.assert_allclose(mat.reshape(3, 3), R, atol=1e-12)
+    quat = so3.quat_from_matrix(so3.zero_tiny(so3.rot_x(np.pi / 2)))
+    assert quat == pytest.approx([np.sqrt(0.5), np.sqrt(0.5), 0.0, 0.0], abs=1e-15) and quat[2] == quat[3] == 0.0
+    assert so3.zero_tiny(so3.rot_x(np.pi / 2))[1, 1] == 0.0  # cos(90 deg) = 6e-17 -> exactly 0
+
+
+def test_so3_wrap_angle_and_as_rotation() -> None:
+    for a in (-7.0, -np.pi - 0.1, -1.0, 0.0, 2.0, np.pi + 0.1, 13.0):
+        b = so3.wrap_angle(a)
+        assert -np.pi <= b <= np.pi and np.cos(b) == pytest.approx(np.cos(a)) and np.sin(b) == pytest.approx(np.sin(a))
+    assert so3.wrap_angle(np.pi) == np.pi and so3.wrap_angle(-np.pi) == -np.pi
+    R = _mj_rotation(np.array([0.3, -0.2, 0.5]))
+    R_fixed = so3.as_rotation(R + 1e-8, "R")  # slightly off: projected back onto SO(3)
+    assert np.abs(R_fixed.T @ R_fixed - np.eye(3)).max() < 1e-12 and np.abs(R_fixed - R).max() < 1e-7
+    for bad in (2.0 * np.eye(3), np.diag([1.0, 1.0, -1.0])):
+        with pytest.raises(GantryValueError, match="rotation matrix"):
+            so3.as_rotation(bad, "R")

@@ -1,4 +1,7 @@
-"""Forward kinematics and Jacobians, closed-form and numerical IK, the per-step differential IK."""
+"""Forward kinematics and Jacobians, closed-form and numerical IK, the per-step differential IK.
+
+Rotation helpers (exp, log, rotation errors, elementary rotations, quaternions): :mod:`gantry_env.kinematics.so3`.
+"""
 
 from gantry_env.kinematics.forward import (
     T_world_armbase,

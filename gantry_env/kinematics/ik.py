@@ -66,6 +66,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from gantry_env.errors import GantryValueError
 from gantry_env.kinematics import forward as K
+from gantry_env.kinematics import so3
+from gantry_env.kinematics.so3 import rotation_error, rotation_error_vector
 from gantry_env.model.constants import (
     ARM_BASE_HEIGHT,
     ARM_LOWER,
@@ -109,7 +111,6 @@ _DY = float(DH_D[1] + DH_D[2])  # [m] constant offset of the wrist from joint 1'
 _A2 = float(DH_A[1])  # [m] upper arm
 _D4 = float(DH_D[3])  # [m] forearm (elbow -> wrist centre)
 _HALF_PI = 0.5 * math.pi
-_TWO_PI = 2.0 * math.pi
 _ARM_LO = np.asarray(ARM_LOWER, dtype=np.float64)  # (6,)
 _ARM_HI = np.asarray(ARM_UPPER, dtype=np.float64)  # (6,)
 _Q_LO = np.asarray(Q_LOWER, dtype=np.float64)  # (8,)
@@ -121,7 +122,6 @@ _W_ROT = 0.1  # [m/rad] rotation rows of the task are scaled by this (a 0.1 m le
 _LAMBDA0 = 1e-3  # [m] base damping of DLS (weighted task units)
 _MAX_DQ = 0.4  # [rad] or [m] largest joint step of one DLS iteration
 _FLIP = np.array([1.0, -1.0, -1.0])  # R_WORLD_ARMBASE = diag(_FLIP)
-_EYE3 = np.eye(3)
 _EYE6 = np.eye(6)
 
 
@@ -163,21 +163,6 @@ def _as_vector(x: ArrayLike, n: int, name: str, what: str) -> FloatArray:
     return arr
 
 
-def _check_rotation(R: FloatArray, name: str) -> FloatArray:
-    """R (3, 3) if it is a rotation within 1e-6; re-orthonormalised (SVD) when off by more than 1e-12."""
-    dev = float(np.abs(R.T @ R - _EYE3).max())
-    det = float(R[0] @ np.cross(R[1], R[2])) if dev <= 1e-6 else float(np.linalg.det(R))
-    if dev > 1e-6 or det <= 0.0:
-        raise GantryValueError(
-            f"{name} must be a rotation matrix (orthonormal within 1e-6, det +1); "
-            f"got max|R^T R - I| = {dev:.3g}, det = {det:.6g}"
-        )
-    if dev > 1e-12:
-        u, _, vt = np.linalg.svd(R)
-        R = u @ vt
-    return R
-
-
 def _check_target(target: ArrayLike, name: str = "target") -> tuple[FloatArray, FloatArray | None]:
     """(position (3,), rotation (3, 3) or None) from a 3-vector or a 4x4 homogeneous pose."""
     try:
@@ -196,7 +181,7 @@ def _check_target(target: ArrayLike, name: str = "target") -> tuple[FloatArray, 
         return arr, None
     if np.abs(arr[3] - (0.0, 0.0, 0.0, 1.0)).max() > 1e-9:
         raise GantryValueError(f"{name}'s last row must be [0, 0, 0, 1]; got {arr[3].tolist()}")
-    return arr[:3, 3].copy(), _check_rotation(arr[:3, :3].copy(), f"{name}[:3, :3]")
+    return arr[:3, 3].copy(), so3.as_rotation(arr[:3, :3].copy(), f"{name}[:3, :3]")
 
 
 def _check_tol(x: float, name: str) -> float:
@@ -215,50 +200,9 @@ def _check_int(x: int, name: str, lo: int = 0) -> int:
     return int(x)
 
 
-# ----------------------------------------------------------------------------------------------
-# Small rotation helpers
-# ----------------------------------------------------------------------------------------------
-def _wrap(a: float) -> float:
-    """Angle wrapped into [-pi, pi]."""
-    if -math.pi <= a <= math.pi:
-        return a
-    return (a + math.pi) % _TWO_PI - math.pi
-
-
-def _log_vec(R_err: FloatArray) -> tuple[FloatArray, float]:
-    """Rotation vector w (3,) and angle [rad] with exp([w]) = R_err (3, 3); accurate near 0 and pi."""
-    v = 0.5 * np.array(
-        (R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0], R_err[1, 0] - R_err[0, 1])
-    )  # sin(angle) * axis
-    c = 0.5 * (R_err[0, 0] + R_err[1, 1] + R_err[2, 2] - 1.0)
-    s = math.sqrt(float(v @ v))
-    angle = math.atan2(s, c)
-    if s < 1e-300:
-        if c > 0.0:
-            return np.zeros(3), 0.0
-    elif c > -0.99:
-        return v * (angle / s), angle
-    # near pi: axis from the symmetric part, sign from v
-    B = 0.5 * (R_err + R_err.T) - c * np.eye(3)  # = (1 - c) a a^T
-    i = int(np.argmax(np.diag(B)))
-    axis = B[:, i] / math.sqrt(max(B[i, i], 1e-300))
-    if float(axis @ v) < 0.0:
-        axis = -axis
-    return axis * angle, angle
-
-
-def rotation_error(R_target: ArrayLike, R: ArrayLike) -> float:
-    """Angle [rad] of the rotation that takes ``R`` (3, 3) onto ``R_target`` (3, 3)."""
-    Rt = np.asarray(R_target, dtype=np.float64)
-    Rc = np.asarray(R, dtype=np.float64)
-    if Rt.shape != (3, 3) or Rc.shape != (3, 3):
-        raise GantryValueError(f"rotation_error needs two (3, 3) matrices; got {Rt.shape} and {Rc.shape}")
-    return _log_vec(Rt @ Rc.T)[1]
-
-
 def _errors(p: FloatArray, R: FloatArray, p_t: FloatArray, R_t: FloatArray | None) -> tuple[float, float]:
     pos = float(np.linalg.norm(p_t - p))
-    rot = 0.0 if R_t is None else _log_vec(R_t @ R.T)[1]
+    rot = 0.0 if R_t is None else so3.log(R_t @ R.T)[1]
     return pos, rot
 
 
@@ -291,12 +235,12 @@ def _wrist_solutions(
     if st < 1e-9:  # wrist singular (q5 ~ 0): only q4 + q6 is defined; keep q4 of the reference
         total = math.atan2(float(m1[0]), float(m0[0]))  # phi + psi
         q4 = q456_ref[0]
-        out.append((q4, -theta, _wrap(total - (q4 + _HALF_PI))))
+        out.append((q4, -theta, so3.wrap_angle(total - (q4 + _HALF_PI))))
         return out
     phi = math.atan2(float(m1[2]), float(m0[2]))
     psi = math.atan2(float(m2[1]), -float(m2[0]))
-    out.append((_wrap(phi - _HALF_PI), -theta, _wrap(psi)))
-    out.append((_wrap(phi + _HALF_PI), theta, _wrap(psi + math.pi)))
+    out.append((so3.wrap_angle(phi - _HALF_PI), -theta, so3.wrap_angle(psi)))
+    out.append((so3.wrap_angle(phi + _HALF_PI), theta, so3.wrap_angle(psi + math.pi)))
     return out
 
 
@@ -312,13 +256,13 @@ def _arm_position_branches(p: FloatArray) -> list[tuple[float, float, float]]:
     base = math.atan2(y, x)
     lo, hi = _ARM_LO_T, _ARM_HI_T
     for px1 in (px, -px) if px > 0.0 else (0.0,):
-        q1 = _wrap(base - math.atan2(_DY, px1))
+        q1 = so3.wrap_angle(base - math.atan2(_DY, px1))
         c3 = (px1 * px1 + h * h - _A2 * _A2 - _D4 * _D4) / (2.0 * _A2 * _D4)
         if abs(c3) > 1.0 + 1e-12:
             continue
         a3 = math.acos(min(1.0, max(-1.0, c3)))
         for q3 in (a3, -a3) if a3 > 0.0 else (0.0,):
-            q2 = _wrap(math.atan2(px1, h) - math.atan2(_D4 * math.sin(q3), _A2 + _D4 * math.cos(q3)))
+            q2 = so3.wrap_angle(math.atan2(px1, h) - math.atan2(_D4 * math.sin(q3), _A2 + _D4 * math.cos(q3)))
             qs = (q1, q2, q3)
             if all(lo[i] - _RANGE_TOL <= qs[i] <= hi[i] + _RANGE_TOL for i in range(3)):
                 out.append((min(hi[0], max(lo[0], q1)), min(hi[1], max(lo[1], q2)), min(hi[2], max(lo[2], q3))))
@@ -380,7 +324,7 @@ def _task(
     pos = float(np.linalg.norm(e_p))
     if R_t is None:
         return e_p, J[:3], pos, 0.0
-    w, rot = _log_vec(R_t @ R.T)
+    w, rot = so3.log(R_t @ R.T)
     e = np.concatenate((e_p, w_rot * w))
     Jt = J.copy()
     Jt[3:] *= w_rot
@@ -472,7 +416,7 @@ def _report_iterate(
     p0 = T0[:3, 3].copy()
     w0 = None
     if R_t is not None:
-        w0, _ = _log_vec(R_t @ T0[:3, :3].T)  # path in orientation: R(s) = exp(s [w0]) R0
+        w0, _ = so3.log(R_t @ T0[:3, :3].T)  # path in orientation: R(s) = exp(s [w0]) R0
     it = 0
     for k in range(1, path_steps + max_iters + 1):
         sfrac = min(1.0, k / max(path_steps, 1))
@@ -480,7 +424,7 @@ def _report_iterate(
         R_k = None
         if R_t is not None:
             assert w0 is not None
-            R_k = _exp(sfrac * w0) @ T0[:3, :3] if sfrac < 1.0 else R_t
+            R_k = so3.exp(sfrac * w0) @ T0[:3, :3] if sfrac < 1.0 else R_t
         p, R, J = _arm_pose_jac(q)
         if sfrac >= 1.0:
             pos, rot = _errors(p, R, p_t, R_t)
@@ -496,7 +440,7 @@ def _report_iterate(
             else:
                 if np.linalg.cond(J) > 1e12:
                     break
-                q += np.linalg.solve(J, np.concatenate((dx, _log_vec(R_k @ R.T)[0])))
+                q += np.linalg.solve(J, np.concatenate((dx, so3.log(R_k @ R.T)[0])))
         except np.linalg.LinAlgError:
             break
         it += 1
@@ -505,21 +449,11 @@ def _report_iterate(
     return q, it
 
 
-def _exp(w: FloatArray) -> FloatArray:
-    """Rotation matrix exp([w]) (3, 3) of a rotation vector w (3,) [rad] (Rodrigues)."""
-    th = math.sqrt(float(w @ w))
-    if th < 1e-300:
-        return np.eye(3)
-    k = w / th
-    Kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + math.sin(th) * Kx + (1.0 - math.cos(th)) * (Kx @ Kx)
-
-
 def _wrap_revolute_full(q_arm: FloatArray) -> FloatArray:
     """Joints 1, 4, 6 (range +-pi) wrapped into [-pi, pi]; joints 2, 3, 5 left as they are."""
     out = q_arm.copy()
     for i in (0, 3, 5):
-        out[i] = _wrap(float(out[i]))
+        out[i] = so3.wrap_angle(float(out[i]))
     return out
 
 
@@ -673,10 +607,10 @@ _STEP_JOINT_WEIGHT = np.array([0.05, 0.05, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0])  # gan
 # World-frame tilts tried, in this order, for position-only gantry targets: 45, 90, 135 deg about
 # +-x and +-y, then 180 deg about x.
 _TILTS = [
-    _exp(np.array(axis) * ang)
+    so3.exp(np.array(axis) * ang)
     for ang in (math.pi / 4, math.pi / 2, 3 * math.pi / 4)
     for axis in ((1.0, 0.0, 0.0), (-1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, -1.0, 0.0))
-] + [_exp(np.array((math.pi, 0.0, 0.0)))]
+] + [so3.exp(np.array((math.pi, 0.0, 0.0)))]
 _DENSE_Q3 = np.linspace(-_HALF_PI, _HALF_PI, 721)  # 0.25 deg
 _DENSE_S = np.linspace(-math.pi, math.pi, 1441)  # 0.25 deg
 
@@ -739,7 +673,7 @@ def _gantry_closed_form(
     """
     z6 = prob.z6
     heading = math.atan2(float(z6[1]), float(z6[0]))
-    q1s = np.array([q0[2], qh[2], heading, _wrap(heading + math.pi)])
+    q1s = np.array([q0[2], qh[2], heading, so3.wrap_angle(heading + math.pi)])
     q3s = np.array([q0[4], qh[4]])
     ss = np.array([q0[3] + q0[4], qh[3] + qh[4]])
     if dense:
@@ -1013,7 +947,7 @@ def gantry_ik_step(
     if not (np.isfinite(qc).all() and np.isfinite(p_d).all() and np.isfinite(R_d).all()):
         raise GantryValueError("gantry_ik_step: q, p_des and R_des must be finite (got NaN or inf)")
     if R_des is not None and R_des is not R_WORLD_TCP_DOWN:
-        R_d = _check_rotation(R_d, "R_des")
+        R_d = so3.as_rotation(R_d, "R_des")
     qp = Q_HOME if q_posture is None else _as_vector(q_posture, 8, "q_posture", "joint values")
     n_it = _check_int(iterations, "iterations", 1)
     qc = np.clip(qc, _Q_LO, _Q_HI)
@@ -1027,7 +961,7 @@ def gantry_ik_step(
         n_p = math.sqrt(float(e[:3] @ e[:3]))
         if n_p > max_step_pos:
             e[:3] *= max_step_pos / n_p
-        w, ang = _log_vec(R_d @ T[:3, :3].T)
+        w, ang = so3.log(R_d @ T[:3, :3].T)
         if ang > max_step_rot:
             w *= max_step_rot / ang
         e[3:] = _W_ROT * w
@@ -1058,15 +992,6 @@ _ROT_GAIN = 0.1  # [m/rad]
 _DAMPING = 1e-4  # lambda^2 of the damped least squares
 _POSTURE_GAIN = 0.1  # share of the arm's distance to home removed per step, in the null space
 _ARM = slice(2, 8)
-
-
-def rotation_error_vector(R: FloatArray, R_des: FloatArray) -> FloatArray:
-    """(3,) world-frame rotation error taking R towards R_des: axis * sin(angle) [rad].
-
-    The axial vector of the skew part of ``R_des R^T`` (equal to 0.5 * sum_i r_i x rd_i).
-    """
-    m = (R_des @ R.T).ravel().tolist()
-    return np.array([0.5 * (m[7] - m[5]), 0.5 * (m[2] - m[6]), 0.5 * (m[3] - m[1])])
 
 
 def differential_ik_step(

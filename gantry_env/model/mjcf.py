@@ -19,6 +19,7 @@ from typing import NamedTuple
 import numpy as np
 
 from gantry_env.fileio import write_atomic
+from gantry_env.kinematics.so3 import quat_from_matrix, rot_x, rot_z, zero_tiny
 from gantry_env.model import constants as C
 from gantry_env.model.assets import SOURCE_ASSETS
 
@@ -78,38 +79,11 @@ def _v(xs) -> str:  # noqa: ANN001
     return " ".join(_f(float(x)) for x in xs)
 
 
-def _quat_from_matrix(R: np.ndarray) -> np.ndarray:
-    import mujoco
-
-    q = np.empty(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=np.float64).ravel())
-    if q[0] < 0:
-        q = -q
-    q[np.abs(q) < 1e-15] = 0.0
-    return q
-
-
-def _rz(t: float) -> np.ndarray:
-    c, s = np.cos(t), np.sin(t)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
-
-
-def _rx(t: float) -> np.ndarray:
-    c, s = np.cos(t), np.sin(t)
-    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def _clean(R: np.ndarray) -> np.ndarray:
-    R = R.copy()
-    R[np.abs(R) < 1e-15] = 0.0
-    return R
-
-
 def child_offset(i: int) -> tuple[np.ndarray, np.ndarray]:
     """Position and quaternion of body link<i+2> in body link<i+1> (0-based i, i in 0..4)."""
-    R = _clean(_rx(C.DH_ALPHA[i]) @ _rz(C.DH_THETA_OFFSET[i + 1]))
+    R = zero_tiny(rot_x(C.DH_ALPHA[i]) @ rot_z(C.DH_THETA_OFFSET[i + 1]))
     pos = np.array([C.DH_A[i], 0.0, C.DH_D[i]])
-    return pos, _quat_from_matrix(R)
+    return pos, quat_from_matrix(R)
 
 
 def _lookat_xyaxes(pos, target) -> str:  # noqa: ANN001
