@@ -13,6 +13,7 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 import pytest
+from readme_tables import printed_number, printed_numbers, readme_table
 
 from gantry_env.model import constants as C
 from gantry_env.model import mjcf
@@ -171,13 +172,162 @@ def test_masses(load_model) -> None:
         assert m.body(body).mass[0] == pytest.approx(mass), body
     arm = m.body("base_column").id  # the arm's root: its subtree is the whole arm, gripper included
     assert m.body_subtreemass[arm] == pytest.approx(C.MASS_ARM)
-    assert C.MASS_ARM == pytest.approx(5.7)
     gantry = sum(m.body(b).mass[0] for b in ("frame", C.BODY_GIRDER, C.BODY_CRAB))
-    assert gantry == pytest.approx(C.MASS_GANTRY) and gantry == pytest.approx(406.0)
+    assert gantry == pytest.approx(C.MASS_GANTRY)
     assert m.body_subtreemass[0] == pytest.approx(C.MASS_ARM + C.MASS_GANTRY)  # nothing else
     m2 = load_model(C.PICK_AND_PLACE_XML)
     assert m2.body(C.BODY_OBJECT).mass[0] == pytest.approx(C.OBJECT_MASS)
     assert np.allclose(m2.geom(C.BODY_OBJECT).size, C.OBJECT_HALF_SIZE)
+
+
+# ----------------------------------------------------------------------------------------------
+# the model against the report's own figures (literals, not constants: a wrong constant would
+# otherwise move the MJCF and the analytic kinematics together and pass every other test)
+# ----------------------------------------------------------------------------------------------
+# ENPM662 "Gantry Robot" report (2021), 7:1 scale model, as docs/robot.md and README's "The robot
+# model" restate it: frame height 642.86 mm, runway beams 2142.86 mm, girder 1430 mm (the distance
+# between the runway beams' centre lines), arm total length 450 mm, arm 5.7 kg, gantry 406 kg.
+REPORT_FRAME_HEIGHT = 0.64286  # [m]
+REPORT_RUNWAY_LENGTH = 2.14286  # [m]
+REPORT_GIRDER_LENGTH = 1.430  # [m]
+REPORT_ARM_LENGTH = 0.450  # [m] crab underside -> tcp, arm straight down
+REPORT_ARM_MASS = 5.7  # [kg] links, base column, gripper
+REPORT_GANTRY_MASS = 406.0  # [kg] frame, girder, crab
+# The report's joint ranges [deg], theta1..theta6 (docs/robot.md "Joint ranges").
+REPORT_ARM_RANGE_DEG = (180.0, 90.0, 90.0, 180.0, 90.0, 180.0)
+# The report's DH table (docs/robot.md "DH parameters of the arm"), frames 0->1 .. 5->6:
+# theta offset [deg], d [mm], a [mm], alpha [deg]; T(i-1 -> i) = Rz(theta'_i + offset) Tz(d) Tx(a) Rx(alpha).
+REPORT_DH = (
+    (0.0, 26.0, 0.0, -90.0),
+    (-90.0, 29.0, 102.52, 0.0),
+    (90.0, -17.5, 0.0, 90.0),
+    (90.0, 142.49, 0.0, 90.0),
+    (0.0, 0.0, 0.0, -90.0),
+    (0.0, 0.0, 0.0, 0.0),
+)
+# What README's "The robot model" table and docs/robot.md chose: the 450 mm split as base column
+# 83.99 mm + DH chain at the zero pose 271.01 mm + gripper (frame 6 -> tcp) 95 mm; at the zero pose
+# the tcp is 15 mm above the floor and the pads 3 mm; DH frame 0 at 0.381 m, the crab's underside at
+# 0.465 m; travel +-0.95 m, +-0.60 m; the 406 kg split frame 300, girder 80, crab 26; box 45 mm, 100 g.
+CHOSEN_COLUMN, CHOSEN_DH_ZERO, CHOSEN_TOOL = 0.08399, 0.27101, 0.095  # [m]
+CHOSEN_TCP_ZERO_HEIGHT, CHOSEN_PAD_ZERO_HEIGHT = 0.015, 0.003  # [m] above the floor
+CHOSEN_ARM_BASE_HEIGHT, CHOSEN_CRAB_UNDERSIDE = 0.38101, 0.465  # [m] above the floor
+CHOSEN_TRAVEL = {"girder_x": 0.95, "crab_y": 0.60}  # [m] +-
+CHOSEN_GANTRY_SPLIT = {"frame": 300.0, C.BODY_GIRDER: 80.0, C.BODY_CRAB: 26.0}  # [kg]
+CHOSEN_BOX_SIZE, CHOSEN_BOX_MASS = 0.045, 0.1  # [m] edge, [kg]
+GEOMETRY_TOL = 1e-6  # [m] the report prints 0.01 mm
+
+
+def box_extent(m: mujoco.MjModel, d: mujoco.MjData, geom: str) -> tuple[np.ndarray, np.ndarray]:
+    """(3,) lowest and (3,) highest world coordinates of a box geom's corners [m]."""
+    g = d.geom(geom)
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])  # (8, 3)
+    world = g.xpos + (corners * m.geom(geom).size) @ g.xmat.reshape(3, 3).T  # (8, 3)
+    return world.min(axis=0), world.max(axis=0)
+
+
+def test_masses_are_the_reports(load_model) -> None:
+    m = load_model(C.GANTRY_XML)
+    assert m.body_subtreemass[m.body("base_column").id] == pytest.approx(REPORT_ARM_MASS, abs=1e-9)
+    for body, mass in CHOSEN_GANTRY_SPLIT.items():
+        assert m.body(body).mass[0] == pytest.approx(mass, abs=1e-9), body
+    assert sum(m.body(b).mass[0] for b in CHOSEN_GANTRY_SPLIT) == pytest.approx(REPORT_GANTRY_MASS, abs=1e-9)
+    assert m.body_subtreemass[0] == pytest.approx(REPORT_ARM_MASS + REPORT_GANTRY_MASS, abs=1e-9)  # nothing else
+    m2 = load_model(C.PICK_AND_PLACE_XML)
+    assert m2.body(C.BODY_OBJECT).mass[0] == pytest.approx(CHOSEN_BOX_MASS, abs=1e-12)
+    np.testing.assert_allclose(2 * m2.geom(C.BODY_OBJECT).size, CHOSEN_BOX_SIZE, atol=1e-12)
+
+
+def test_frame_is_the_reports(load_model) -> None:
+    """Runway beams' top at the frame height, their length, the girder's span between their centre lines."""
+    m = load_model(C.GANTRY_XML)
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    centre_y = []
+    for beam in ("runway_py", "runway_ny"):
+        lo, hi = box_extent(m, d, beam)
+        assert hi[2] == pytest.approx(REPORT_FRAME_HEIGHT, abs=GEOMETRY_TOL), beam
+        assert hi[0] - lo[0] == pytest.approx(REPORT_RUNWAY_LENGTH, abs=GEOMETRY_TOL), beam
+        centre_y.append((lo[1] + hi[1]) / 2)
+    assert abs(centre_y[0] - centre_y[1]) == pytest.approx(REPORT_GIRDER_LENGTH, abs=GEOMETRY_TOL)
+    assert max(box_extent(m, d, p)[1][2] for p in ("post_px_py", "post_nx_ny")) <= REPORT_FRAME_HEIGHT + 1e-9
+
+
+def test_joint_ranges_are_the_reports(load_model) -> None:
+    m = load_model(C.GANTRY_XML)
+    for name, deg in zip(C.ARM_JOINTS, REPORT_ARM_RANGE_DEG, strict=True):
+        np.testing.assert_allclose(m.joint(name).range, np.radians([-deg, deg]), atol=1e-12, err_msg=name)
+    for name, travel in CHOSEN_TRAVEL.items():
+        np.testing.assert_allclose(m.joint(name).range, [-travel, travel], atol=1e-12, err_msg=name)
+
+
+def _report_t06(q: np.ndarray) -> np.ndarray:
+    """(4, 4) T06 [m] from the report's DH table (the literals above), joint variables theta'_i [rad]."""
+    T = np.eye(4)
+    for qi, (offset, d_mm, a_mm, alpha) in zip(q, REPORT_DH, strict=True):
+        t, al = qi + np.radians(offset), np.radians(alpha)
+        ct, st, ca, sa = np.cos(t), np.sin(t), np.cos(al), np.sin(al)
+        T = T @ np.array(
+            [
+                [ct, -st * ca, st * sa, a_mm * 1e-3 * ct],
+                [st, ct * ca, -ct * sa, a_mm * 1e-3 * st],
+                [0.0, sa, ca, d_mm * 1e-3],
+                [0.0, 0.0, 0.0, 1.0],
+            ]
+        )
+    return T
+
+
+def test_arm_is_the_reports_dh_table(load_model) -> None:
+    """MuJoCo's ``wrist`` site in its ``arm_base`` site (DH frames 6 and 0) is the report's T06."""
+    m = load_model(C.GANTRY_XML)
+    d = mujoco.MjData(m)
+    ax = Axes(m)
+    rng = np.random.default_rng(7)
+    base, wrist = m.site(C.SITE_ARM_BASE).id, m.site(C.SITE_WRIST).id
+    for q in [np.zeros(6), *rng.uniform(C.ARM_LOWER, C.ARM_UPPER, size=(20, 6))]:
+        d.qpos[ax.qpos[2:]] = q
+        mujoco.mj_kinematics(m, d)
+        R0 = d.site_xmat[base].reshape(3, 3)
+        p06 = R0.T @ (d.site_xpos[wrist] - d.site_xpos[base])  # (3,) [m] in frame 0
+        R06 = R0.T @ d.site_xmat[wrist].reshape(3, 3)
+        T = _report_t06(q)
+        np.testing.assert_allclose(p06, T[:3, 3], atol=1e-9, err_msg=f"q = {q}")
+        np.testing.assert_allclose(R06, T[:3, :3], atol=1e-9, err_msg=f"q = {q}")
+
+
+def test_zero_pose_is_the_reports(load_model) -> None:
+    """At the zero pose (every joint 0) the arm hangs straight down: 450 mm from the crab's underside
+    to the tcp (83.99 + 271.01 + 95 mm), tcp 15 mm and pads 3 mm above the floor; all measured in
+    the compiled model."""
+    m = load_model(C.SCENE_XML)
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)  # qpos0: every axis at 0, fingers closed
+    assert np.all(d.qpos == 0.0)
+    crab_underside = box_extent(m, d, "crab_plate")[0][2]  # the crab's lowest face
+    column_top = d.body("base_column").xpos[2]  # the arm's root hangs from it
+    z_base = d.site(C.SITE_ARM_BASE).xpos[2]
+    z_wrist, z_tcp = d.site(C.SITE_WRIST).xpos[2], d.site(C.SITE_TCP).xpos[2]
+    assert crab_underside == pytest.approx(CHOSEN_CRAB_UNDERSIDE, abs=GEOMETRY_TOL)
+    assert column_top == pytest.approx(crab_underside, abs=1e-12)
+    assert crab_underside - z_tcp == pytest.approx(REPORT_ARM_LENGTH, abs=GEOMETRY_TOL)
+    assert crab_underside - z_base == pytest.approx(CHOSEN_COLUMN, abs=GEOMETRY_TOL)
+    assert z_base - z_wrist == pytest.approx(CHOSEN_DH_ZERO, abs=GEOMETRY_TOL)
+    assert z_wrist - z_tcp == pytest.approx(CHOSEN_TOOL, abs=GEOMETRY_TOL)
+    assert z_base == pytest.approx(CHOSEN_ARM_BASE_HEIGHT, abs=GEOMETRY_TOL)
+    assert z_tcp == pytest.approx(CHOSEN_TCP_ZERO_HEIGHT, abs=GEOMETRY_TOL)
+    pads_lowest = min(box_extent(m, d, pad)[0][2] for pad in ("finger_left_pad", "finger_right_pad"))
+    assert pads_lowest == pytest.approx(CHOSEN_PAD_ZERO_HEIGHT, abs=GEOMETRY_TOL)
+    # Straight down: the tool axis points at the floor, and the wrist and tcp lie under frame 0,
+    # d2 + d3 = 29 - 17.5 = 11.5 mm off joint 1's axis along y0 = world -y.
+    np.testing.assert_allclose(d.site(C.SITE_TCP).xmat.reshape(3, 3)[:, 2], [0, 0, -1], atol=1e-12)
+    p_base, p_crab = d.site(C.SITE_ARM_BASE).xpos, d.body(C.BODY_CRAB).xpos
+    np.testing.assert_allclose(p_base[:2], p_crab[:2], atol=1e-12)  # frame 0 under the crab's centre
+    for site in (C.SITE_WRIST, C.SITE_TCP):
+        np.testing.assert_allclose(d.site(site).xpos[:2], p_base[:2] + [0.0, -0.0115], atol=1e-9, err_msg=site)
+    mid = (d.geom("finger_left_pad").xpos + d.geom("finger_right_pad").xpos) / 2
+    np.testing.assert_allclose(mid, d.site(C.SITE_TCP).xpos, atol=1e-9)  # the tcp is midway between the pads
+    assert d.ncon == 0  # nothing touches the floor
 
 
 def test_joint_ranges_and_limits(load_model) -> None:
@@ -207,6 +357,78 @@ def test_servo_numbers_are_the_documented_ones(load_model) -> None:
         assert m.dof_damping[j.dofadr[0]] == pytest.approx(sv.damping), name
 
 
+# README's "Actuators" table: one row per axis (and the gripper's tendon), read from README.md so
+# that the test fails when README and the model disagree.
+SERVO_TABLE = "Actuators: force and velocity limits, gains"
+
+
+def servo_row(axis: str) -> dict[str, str]:
+    """README's Actuators row of ``axis`` (a joint name, or "gripper" for the gripper's tendon)."""
+    rows = {r["axis"].split()[0]: r for r in readme_table(SERVO_TABLE)}
+    assert axis in rows, f"README's Actuators table has no row {axis!r}; rows: {sorted(rows)}"
+    return rows[axis]
+
+
+def si_scale(cell: str) -> float:
+    """Factor from a README cell's unit to SI: the table prints lags in mm, everything else in SI."""
+    return 1e-3 if " mm" in cell else 1.0
+
+
+def test_readme_servo_table_is_the_model(load_model) -> None:
+    """kp, kv, armature, damping and force limit as README prints them are the compiled model's;
+    the velocity limits are the ones the command interface enforces (constants.VELOCITY_LIMIT)."""
+    m = load_model(C.GANTRY_XML)
+    rows = {r["axis"].split()[0] for r in readme_table(SERVO_TABLE)}
+    assert rows == {*C.JOINTS, C.GRIPPER_ACTUATOR}, f"README's Actuators table rows: {sorted(rows)}"
+    wrong = []
+
+    def check(axis: str, column: str, value: float) -> None:
+        cell = servo_row(axis)[column]
+        if not printed_number(cell, si_scale(cell)).holds(value):
+            wrong.append(f"{axis} {column}: model {value:.6g}, README {cell!r}")
+
+    for k, name in enumerate(C.JOINTS):
+        a, dof = m.actuator(name), m.joint(name).dofadr[0]
+        check(name, "kp", a.gainprm[0])
+        check(name, "kv", -a.biasprm[2])
+        check(name, "armature", m.dof_armature[dof])
+        check(name, "damping", m.dof_damping[dof])
+        for limit in (a.forcerange[1], -a.forcerange[0], *np.abs(m.jnt_actfrcrange[m.joint(name).id])):
+            check(name, "force limit", limit)
+        check(name, "velocity limit", C.VELOCITY_LIMIT[k])
+    g = m.actuator(C.GRIPPER_ACTUATOR)
+    check(C.GRIPPER_ACTUATOR, "kp", g.gainprm[0])
+    check(C.GRIPPER_ACTUATOR, "kv", -g.biasprm[2])
+    for finger in C.FINGER_JOINTS:
+        dof = m.joint(finger).dofadr[0]
+        check(C.GRIPPER_ACTUATOR, "armature", m.dof_armature[dof])
+        check(C.GRIPPER_ACTUATOR, "damping", m.dof_damping[dof])
+    check(C.GRIPPER_ACTUATOR, "force limit", g.forcerange[1])
+    check(C.GRIPPER_ACTUATOR, "velocity limit", C.GRIPPER_VELOCITY_LIMIT)
+    # "30 N (15 N per pad)": the tendon shares the squeeze between the fingers by its coefficients.
+    tendon = int(g.trnid[0])
+    coef = m.wrap_prm[m.tendon_adr[tendon] : m.tendon_adr[tendon] + m.tendon_num[tendon]]  # (2,)
+    per_pad = printed_numbers(servo_row(C.GRIPPER_ACTUATOR)["force limit"])[1]
+    for c in coef:
+        if not per_pad.holds(g.forcerange[1] * abs(c)):
+            wrong.append(f"gripper force per pad: model {g.forcerange[1] * abs(c):.6g} N, README {per_pad.value} N")
+    assert not wrong, "README's Actuators table disagrees with the model:\n" + "\n".join(wrong)
+
+
+def test_servos_are_critically_damped_at_home(load_model) -> None:
+    """README: kv = 2 zeta wn I - damping, I the axis inertia at home (armature included), zeta ~ 1."""
+    m = load_model(C.SCENE_XML)
+    d = mujoco.MjData(m)
+    reset_home(m, d)
+    M = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, M)  # (nv, nv) [kg | kg m^2], armature included
+    for name in C.JOINTS:
+        a, dof = m.actuator(name), m.joint(name).dofadr[0]
+        kp, kv, inertia = a.gainprm[0], -a.biasprm[2], M[dof, dof]
+        zeta = (kv + m.dof_damping[dof]) / (2 * np.sqrt(kp * inertia))
+        assert 0.9 <= zeta <= 1.2, f"{name}: damping ratio {zeta:.3f} at home"
+
+
 def test_visual_and_collision_geoms(load_model) -> None:
     """Robot geoms are either visual (group 2, touch nothing) or collision (group 3, touch something)."""
     m = load_model(C.GANTRY_XML)
@@ -227,33 +449,6 @@ def test_visual_and_collision_geoms(load_model) -> None:
 # ----------------------------------------------------------------------------------------------
 # zero pose and home
 # ----------------------------------------------------------------------------------------------
-def test_zero_pose_hangs_straight_down(load_model) -> None:
-    m = load_model(C.SCENE_XML)
-    d = mujoco.MjData(m)
-    mujoco.mj_forward(m, d)  # qpos0: every axis at 0, fingers closed
-    p_base = d.site(C.SITE_ARM_BASE).xpos
-    p_wrist, p_tcp = d.site(C.SITE_WRIST).xpos, d.site(C.SITE_TCP).xpos
-    R_world_tcp = d.site(C.SITE_TCP).xmat.reshape(3, 3)
-    np.testing.assert_allclose(R_world_tcp[:, 2], [0, 0, -1], atol=1e-9)  # tool axis points down
-    # Wrist and tcp straight under frame 0, offset d2 + d3 along y0 = world -y (SPEC).
-    offset = np.array([0.0, -(C.DH_D[1] + C.DH_D[2]), 0.0])
-    np.testing.assert_allclose(p_wrist[:2], (p_base + offset)[:2], atol=1e-9)
-    np.testing.assert_allclose(p_tcp[:2], p_wrist[:2], atol=1e-9)
-    assert p_base[2] - p_wrist[2] == pytest.approx(C.DH_ZERO_LENGTH, abs=1e-6)
-    assert p_tcp[2] == pytest.approx(C.TCP_ZERO_CLEARANCE, abs=1e-9)
-    # Fingertip pads: lowest corner a few mm above the floor, tcp midway between them.
-    lowest = []
-    for pad in ("finger_left_pad", "finger_right_pad"):
-        g = d.geom(pad)
-        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-        world = g.xpos + (corners * m.geom(pad).size) @ g.xmat.reshape(3, 3).T  # (8, 3)
-        lowest.append(world[:, 2].min())
-    assert 0.002 <= min(lowest) <= 0.02, f"pad clearance {min(lowest):.4f} m"
-    mid = (d.geom("finger_left_pad").xpos + d.geom("finger_right_pad").xpos) / 2
-    np.testing.assert_allclose(mid, p_tcp, atol=1e-6)
-    assert d.ncon == 0  # nothing touches the floor
-
-
 def test_home_keyframe_ctrl_matches_qpos(load_model) -> None:
     m = load_model(C.SCENE_XML)
     ax = Axes(m)
@@ -331,9 +526,7 @@ def rate_limits(m: mujoco.MjModel, ax: Axes) -> np.ndarray:
 # ----------------------------------------------------------------------------------------------
 # servos
 # ----------------------------------------------------------------------------------------------
-STEP_SIZE = np.array([0.1, 0.1, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3])  # (8,) [m, m, rad ...]
-MAX_OVERSHOOT = 0.05  # fraction of the step
-MAX_SETTLING = 0.4  # [s] to stay within 2 % of the step
+STEP_SIZE = np.array([0.1, 0.1, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3])  # (8,) [m, m, rad ...] as README says
 
 
 def step_response(m: mujoco.MjModel, k: int, seconds: float = 1.0) -> tuple[np.ndarray, np.ndarray, float]:
@@ -364,10 +557,14 @@ def settling_time(y: np.ndarray, dt: float, band: float = 0.02) -> float:
 def test_step_response(load_model, k: int) -> None:
     m = load_model(C.SCENE_XML)
     y, f, _ = step_response(m, k)
-    overshoot = max(0.0, y.max() - 1.0)
-    ts = settling_time(y, m.opt.timestep)
-    assert overshoot < MAX_OVERSHOOT, f"{C.JOINTS[k]}: overshoot {100 * overshoot:.1f} %"
-    assert ts < MAX_SETTLING, f"{C.JOINTS[k]}: settles in {ts:.3f} s"
+    overshoot = max(0.0, y.max() - 1.0)  # fraction of the step
+    ts = settling_time(y, m.opt.timestep)  # [s] (a multiple of the 2.5 ms timestep)
+    row = servo_row(C.JOINTS[k])
+    # README's overshoot and settling columns are these measurements, rounded as printed.
+    assert printed_number(row["overshoot"], 0.01).holds(overshoot), (
+        f"{C.JOINTS[k]}: overshoot {100 * overshoot:.4f} %, README says {row['overshoot']}"
+    )
+    assert printed_number(row["settling"]).holds(ts), f"{C.JOINTS[k]}: settles in {ts:.4f} s, README {row['settling']}"
     assert abs(y[-1] - 1.0) < 0.002  # no steady-state error (gravcomp carries the arm)
     assert f.max() <= C.FORCE_LIMIT[k] * (1 + 1e-9)  # the step is big enough to hit the limit ...
     assert f.max() > 0.5 * C.FORCE_LIMIT[k]  # ... or nearly, so the limit is what shapes it
@@ -433,6 +630,8 @@ def test_ramp_at_velocity_limit(load_model, k: int) -> None:
     m = load_model(C.SCENE_XML)
     v = C.VELOCITY_LIMIT[k]
     r = ramp_response(m, k, feedforward=False)
+    cell = servo_row(C.JOINTS[k])["ramp lag at v_max"]
+    assert printed_number(cell, si_scale(cell)).holds(r["lag"]), f"{C.JOINTS[k]}: lag {r['lag']:.5f}, README {cell}"
     expected_lag = v * mjcf.servo_lag_time()[k]
     assert r["lag"] == pytest.approx(expected_lag, rel=0.1), C.JOINTS[k]
     assert r["lag"] / v < 0.075, f"{C.JOINTS[k]}: lags {r['lag'] / v * 1e3:.0f} ms behind its target"
@@ -555,7 +754,8 @@ def test_gripper_picks_box_and_holds_it_at_full_gantry_speed(load_model, hold: i
     for xy in ([0.9, 0.0], [0.9, 0.55], [-0.9, -0.55], [0.0, 0.0]):
         step_toward(m, d, ax, np.r_[xy, q], 2.5, log, hold=hold)
         np.testing.assert_allclose(d.qpos[ax.qpos[:2]], xy, atol=1e-3)
-    assert worst[0] < 0.01, f"the box moved {worst[0] * 1e3:.1f} mm relative to the tcp"
+    # README: "it moves under 1 mm relative to the tcp" (0.6 mm on the ramp, 0.9 mm on the staircase)
+    assert worst[0] < 0.001, f"the box moved {worst[0] * 1e3:.2f} mm relative to the tcp"
     assert np.linalg.norm(rel()) < 0.015  # still between the pads
     assert d.xpos[obj][2] > C.OBJECT_HALF_SIZE + 0.08, "the box fell"
     assert not warnings_of(d), warnings_of(d)

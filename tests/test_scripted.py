@@ -7,9 +7,12 @@ type through :func:`gantry_env.evaluation.evaluate_policy`, success at the end >
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import gymnasium as gym
 import numpy as np
 import pytest
+from readme_tables import obs_index
 
 import gantry_env
 from gantry_env.envs import OBS_SLICES
@@ -99,6 +102,116 @@ def test_reach_policy_moves_the_tcp_towards_the_goal() -> None:
     env.close()
     assert d0 > 0.1
     assert d5 < d0 - 0.05  # 5 steps of up to 40 mm each: most of that spent on closing in
+
+
+# ----------------------------------------------------------------------------------------------
+# Pick-and-place, step by step: what README's "Scripted Jacobian-IK controller" says it does
+# (carry across, lower onto a floor goal and release, or hold the box at a goal in the air) and
+# how precisely (final distance, median 0.9 mm over seeds 0-999).
+# ----------------------------------------------------------------------------------------------
+PNP_SEEDS = range(30)  # 16 floor goals and 14 in the air
+BOX_HALF = 0.0225  # [m] README: a 45 mm box
+FAR_FROM_GOAL = 0.1  # [m] horizontal box-to-goal distance beyond which the box is being carried across
+CARRY_MIN_HEIGHT = 0.09  # [m] box centre: it travels at the controller's carry height (0.10 m), not low over the floor
+FLOOR_MEDIAN_MAX = 0.0015  # [m] floor goals (released, so the box settles): 1.16 mm measured on these seeds
+ALL_MEDIAN_MAX = 0.0012  # [m] all goals: 0.87 mm on these seeds; README: 0.9 mm over seeds 0-999
+
+
+class PnpEpisode(NamedTuple):
+    floor_goal: bool
+    final_distance: float  # [m] info["distance"] at the end
+    final_opening: float  # [m] distance between the pads at the end
+    final_box: np.ndarray  # (3,) [m]
+    final_box_rel_tcp: np.ndarray  # (3,) [m]
+    final_box_speed: float  # [m/s, rad/s] largest component of the box's linear and angular velocity
+    goal: np.ndarray  # (3,) [m]
+    carry_max_height: float  # [m] highest box centre while between the pads and far from the goal
+    first_success: int | None
+
+
+def _pnp_episode(env: gym.Env, policy, seed: int) -> PnpEpisode:
+    obs, _ = env.reset(seed=seed)
+    tcp, opening_i = obs_index("tcp position"), obs_index("gripper opening")
+    box_i, vel_i = obs_index("pick-and-place: box position"), obs_index("box linear and angular velocity")
+    goal = obs["desired_goal"].copy()
+    carry_max, first, step = 0.0, None, 0
+    truncated = False
+    while not truncated:
+        obs, _, _, truncated, info = env.step(policy(obs))
+        step += 1
+        if info["is_success"] and first is None:
+            first = step
+        o = obs["observation"]
+        box, rel = o[box_i], o[box_i] - o[tcp]
+        between_pads = np.abs(rel).max() < 0.01 and o[opening_i][0] < 2 * BOX_HALF + 0.002
+        if between_pads and np.linalg.norm(box[:2] - goal[:2]) > FAR_FROM_GOAL:
+            carry_max = max(carry_max, float(box[2]))
+    o = obs["observation"]
+    return PnpEpisode(
+        floor_goal=bool(goal[2] < BOX_HALF + 1e-9),
+        final_distance=float(info["distance"]),
+        final_opening=float(o[opening_i][0]),
+        final_box=o[box_i].copy(),
+        final_box_rel_tcp=o[box_i] - o[tcp],
+        final_box_speed=float(np.abs(o[vel_i]).max()),
+        goal=goal,
+        carry_max_height=carry_max,
+        first_success=first,
+    )
+
+
+@pytest.fixture(scope="module", params=CONTROL_TYPES)
+def pnp_episodes(request: pytest.FixtureRequest) -> list[PnpEpisode]:
+    env = gym.make("GantryPickAndPlace-v0", control_type=request.param)
+    policy = make_scripted_policy(env)
+    try:
+        return [_pnp_episode(env, policy, seed) for seed in PNP_SEEDS]
+    finally:
+        env.close()
+
+
+def test_pick_and_place_seeds_cover_floor_and_air_goals(pnp_episodes: list[PnpEpisode]) -> None:
+    n_floor = sum(e.floor_goal for e in pnp_episodes)
+    assert 10 <= n_floor <= len(pnp_episodes) - 10, f"{n_floor} floor goals of {len(pnp_episodes)}"
+
+
+def test_box_on_a_floor_goal_is_released(pnp_episodes: list[PnpEpisode]) -> None:
+    """Floor goal: at the end the gripper is open, the box rests on the floor at the goal, still."""
+    for i, e in enumerate(e for e in pnp_episodes if e.floor_goal):
+        where = f"floor goal #{i} {np.round(e.goal, 3)}"
+        assert e.final_opening > 2 * BOX_HALF + 0.02, f"{where}: pads {e.final_opening * 1e3:.1f} mm apart"
+        assert np.linalg.norm(e.final_box_rel_tcp) > 0.03, f"{where}: box still at the tcp"
+        assert abs(e.final_box[2] - BOX_HALF) < 5e-4, f"{where}: box centre at {e.final_box[2]:.4f} m"
+        assert e.final_box_speed < 1e-3, f"{where}: box still moving ({e.final_box_speed:.2e})"
+        assert np.linalg.norm(e.final_box[:2] - e.goal[:2]) < 0.005, f"{where}: box left {e.final_box[:2]}"
+
+
+def test_box_at_a_goal_in_the_air_is_held_there(pnp_episodes: list[PnpEpisode]) -> None:
+    for i, e in enumerate(e for e in pnp_episodes if not e.floor_goal):
+        where = f"air goal #{i} {np.round(e.goal, 3)}"
+        assert e.final_opening < 2 * BOX_HALF + 0.002, f"{where}: pads {e.final_opening * 1e3:.1f} mm apart"
+        assert np.abs(e.final_box_rel_tcp).max() < 0.01, f"{where}: box {e.final_box_rel_tcp} from the tcp"
+        assert e.final_box_speed < 1e-3, f"{where}: box moving ({e.final_box_speed:.2e})"
+        assert e.final_distance < 0.001, f"{where}: {e.final_distance * 1e3:.2f} mm from the goal"
+
+
+def test_placement_precision(pnp_episodes: list[PnpEpisode]) -> None:
+    """README: final distance, median 0.9 mm (pick-and-place, seeds 0-999)."""
+    floor = np.median([e.final_distance for e in pnp_episodes if e.floor_goal])
+    every = np.median([e.final_distance for e in pnp_episodes])
+    assert floor < FLOOR_MEDIAN_MAX, f"floor goals: median final distance {floor * 1e3:.2f} mm"
+    assert every < ALL_MEDIAN_MAX, f"all goals: median final distance {every * 1e3:.2f} mm"
+    # README: steps to success at most 114 over seeds 0-999 (these seeds among them)
+    steps = [e.first_success for e in pnp_episodes]
+    assert all(n is not None and n <= 114 for n in steps), f"steps to success: {steps}"
+
+
+def test_box_is_carried_at_the_carry_height(pnp_episodes: list[PnpEpisode]) -> None:
+    """Between pick and goal the box travels high (it clears whatever lies on the floor)."""
+    for i, e in enumerate(pnp_episodes):
+        assert e.carry_max_height >= CARRY_MIN_HEIGHT, (
+            f"episode #{i} (goal {np.round(e.goal, 3)}): carried at most {e.carry_max_height:.3f} m high"
+        )
 
 
 @pytest.mark.slow
