@@ -57,8 +57,8 @@ def random_actions(space: gymnasium.spaces.Box, n: int, seed: int) -> np.ndarray
     return a.astype(np.float32)
 
 
-def sim_state(env: gymnasium.Env) -> dict[str, np.ndarray]:
-    """Copies of everything a step or a reset could change."""
+def sim_state(env: gymnasium.Env, wrappers: bool = False) -> dict[str, np.ndarray]:
+    """Copies of everything a step or a reset could change (and the wrappers' counters and flags)."""
     u = env.unwrapped
     d = u.data
     return {
@@ -71,7 +71,17 @@ def sim_state(env: gymnasium.Env) -> dict[str, np.ndarray]:
         "goal": u.task.goal.copy(),
         "site_pos": u.model.site_pos.copy(),
         "rng": np.array(repr(u.np_random.bit_generator.state)),
-    }
+    } | ({"wrappers": np.array(repr(wrapper_state(env)))} if wrappers else {})
+
+
+def wrapper_state(env: gymnasium.Env) -> list[tuple[str, dict[str, Any]]]:
+    """The plain-valued attributes (step counters, flags) of every wrapper of a made env, outermost first."""
+    out = []
+    while isinstance(env, gymnasium.Wrapper):
+        plain = {k: v for k, v in vars(env).items() if isinstance(v, bool | int | float | str | type(None))}
+        out.append((type(env).__name__, plain))
+        env = env.env
+    return out
 
 
 def assert_same_state(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> None:
@@ -217,9 +227,7 @@ def test_reset_options_set_exactly(env_id: str, control_type: str) -> None:
         np.testing.assert_array_equal(obs["achieved_goal"], opts["object"])
         np.testing.assert_array_equal(u.sim.object_qpos[:3], opts["object"])
         np.testing.assert_array_equal(u.sim.object_qvel, 0.0)
-        s = pick_and_place.PickAndPlace.OBS_SLICES["object_pos"]
-        off = gantry_env.envs.ROBOT_OBS_SIZE
-        np.testing.assert_array_equal(obs["observation"][off + s.start : off + s.stop], opts["object"])
+        np.testing.assert_array_equal(u.obs_layout.get(obs["observation"], "object_pos"), opts["object"])
     # the goal stays through the episode; the same options with another seed give the same scene
     for a in random_actions(env.action_space, 5, seed=0):
         obs, *_ = env.step(a)
@@ -274,10 +282,10 @@ def test_reset_invalid_options_raise_and_leave_state(env_id: str) -> None:
     env.reset(seed=0)
     rollout(env, random_actions(env.action_space, 5, seed=0))
     for name, options in _invalid_options(task_of(env_id)):
-        before = sim_state(env)
+        before = sim_state(env, wrappers=True)
         with pytest.raises(ValueError) as err:
             env.reset(seed=1, options=options)
-        assert_same_state(before, sim_state(env))
+        assert_same_state(before, sim_state(env, wrappers=True))
         msg = str(err.value)
         assert msg, name
         if name == "unknown-key" or name == "object-on-reach":
@@ -286,6 +294,25 @@ def test_reset_invalid_options_raise_and_leave_state(env_id: str) -> None:
     # still usable after the errors
     env.reset(seed=1)
     env.step(env.action_space.sample())
+
+
+def test_failed_reset_keeps_the_time_limit() -> None:
+    """50 steps, a bad reset, then the episode still truncates at the registered limit, not 50 steps later."""
+    env = make("GantryReach-v0", "ee")
+    limit = env.spec.max_episode_steps
+    assert wrapper_state(env)[0][0] == "CheckResetOptions"  # outermost: checks before TimeLimit zeroes its counter
+    env.reset(seed=0)
+    for _ in range(50):
+        env.step(np.zeros(4, dtype=np.float32))
+    with pytest.raises(ValueError, match="goal"):
+        env.reset(options={"goal": [9.0, 0.0, 0.1]})
+    truncated_at = None
+    for t in range(51, limit + 60):
+        *_, truncated = env.step(np.zeros(4, dtype=np.float32))[:4]
+        if truncated:
+            truncated_at = t
+            break
+    assert truncated_at == limit
 
 
 # --------------------------------------------------------------------------------------------------
@@ -433,10 +460,10 @@ def test_non_finite_and_misshapen_actions_raise_and_leave_state(env_id: str, con
         [0.0] * (n + 1),
     ]
     for a in bad:
-        before = sim_state(env)
+        before = sim_state(env, wrappers=True)
         with pytest.raises(ValueError, match="action"):
             env.step(a)
-        assert_same_state(before, sim_state(env))
+        assert_same_state(before, sim_state(env, wrappers=True))
     # still steps normally afterwards
     env.step(np.zeros(n, dtype=np.float32))
 

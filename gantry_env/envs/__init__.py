@@ -1,5 +1,19 @@
 """The environments: the one env class, the robot command interface, MuJoCo accessors, the tasks."""
 
-from gantry_env.envs.gantry import OBS_SLICES, ROBOT_OBS_SIZE, GantryEnv
+from __future__ import annotations
 
-__all__ = ["OBS_SLICES", "ROBOT_OBS_SIZE", "GantryEnv"]
+from typing import Any
+
+__all__ = ["GantryEnv"]
+
+
+def __getattr__(name: str) -> Any:  # lazy: the tasks' files import the robot module of this package
+    if name == "GantryEnv":
+        from gantry_env.envs.gantry import GantryEnv
+
+        return GantryEnv
+    if name == "OBS_SLICES":  # the robot's fields (the same in every task's layout)
+        from gantry_env.envs.robot import ROBOT_OBS
+
+        return ROBOT_OBS.slices
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

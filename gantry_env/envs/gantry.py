@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import inspect
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -12,58 +11,17 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 
-from gantry_env import kinematics
-from gantry_env.envs.robot import CONTROL_TYPES, GantryRobot
+from gantry_env.envs.robot import ACTION_SIZES, WORLD_BOUND, GantryRobot, check_control_type
+from gantry_env.envs.scene import scene_spec
 from gantry_env.envs.sim import GantrySim
-from gantry_env.envs.tasks import TASKS, Task
+from gantry_env.envs.tasks import Task, task_class
 from gantry_env.errors import GantryValueError
+from gantry_env.kinematics.forward import fk_and_jacobian
 from gantry_env.model import constants as C
 from gantry_env.model.assets import assets_dir
 
-# q 8, qd 8, tcp position 3, tcp velocity 3, gripper opening 1, then the servo targets (joint
-# targets 8, gripper target 1): the targets are part of the state (actions move them), so observing
-# them keeps the observation Markov.
-ROBOT_OBS_SIZE = 32
-OBS_SLICES = {
-    "q": slice(0, 8),
-    "qd": slice(8, 16),
-    "tcp_pos": slice(16, 19),
-    "tcp_vel": slice(19, 22),
-    "gripper_opening": slice(22, 23),
-    "q_ref": slice(23, 31),
-    "gripper_ref": slice(31, 32),
-}
 RENDER_MODES = ["human", "rgb_array", "depth_array"]
-
 TARGET_RAMP_CHUNKS = 4  # servo targets move in 4 equal parts per control step (10 ms each)
-
-# Finite bounds of the observation (physically generous: nothing in a sane simulation reaches them).
-WORLD_BOUND = 5.0  # [m] positions
-MAX_JOINT_SPEED = 50.0  # [m/s, rad/s]
-MAX_TCP_SPEED = 20.0  # [m/s]
-_slack = np.array([0.05, 0.05] + [0.2] * 6)  # past the joint ranges (soft limits)
-ROBOT_OBS_LOW = np.concatenate(
-    [
-        np.asarray(C.Q_LOWER) - _slack,
-        [-MAX_JOINT_SPEED] * 8,
-        [-WORLD_BOUND] * 3,
-        [-MAX_TCP_SPEED] * 3,
-        [-0.01],
-        C.Q_LOWER,
-        [C.FINGER_RANGE[0]],
-    ]
-)
-ROBOT_OBS_HIGH = np.concatenate(
-    [
-        np.asarray(C.Q_UPPER) + _slack,
-        [MAX_JOINT_SPEED] * 8,
-        [WORLD_BOUND] * 3,
-        [MAX_TCP_SPEED] * 3,
-        [2 * C.FINGER_RANGE[1] + 0.01],
-        C.Q_UPPER,
-        [C.FINGER_RANGE[1]],
-    ]
-)
 
 
 class GantryEnv(MujocoEnv):
@@ -90,7 +48,7 @@ class GantryEnv(MujocoEnv):
     gripper opening [m], then the servo targets (8 joint targets and the gripper's, which the actions
     move: observing them keeps the observation Markov), 32 numbers; pick-and-place adds the box
     position, quaternion (w >= 0), linear and angular velocity and its position relative to the tcp
-    (48 numbers). ``gantry_env.envs.OBS_SLICES`` and ``PickAndPlace.OBS_SLICES`` name every slice.
+    (48 numbers). ``env.unwrapped.obs_layout`` (the task's ``obs``, an ``ObsLayout``) names every slice.
     ``achieved_goal``: tcp position (reach) or box position (pick-and-place); ``desired_goal``: the
     target position [m].
 
@@ -139,33 +97,25 @@ class GantryEnv(MujocoEnv):
         visual_options: dict[int, bool] | None = None,
         **task_kwargs: float,
     ) -> None:
-        if task not in TASKS:
-            raise GantryValueError(f"task must be one of {sorted(TASKS)}; got {task!r}")
-        if control_type not in CONTROL_TYPES:
-            raise GantryValueError(f"control_type must be one of {CONTROL_TYPES}; got {control_type!r}")
+        task_cls = task_class(task)
+        check_control_type(control_type)
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise GantryValueError(f"render_mode must be None or one of {RENDER_MODES}; got {render_mode!r}")
         if not (isinstance(frame_skip, int | np.integer) and frame_skip >= 1):
             raise GantryValueError(f"frame_skip must be a positive integer; got {frame_skip!r}")
-        task_cls = TASKS[task]
-        valid = [p for p in inspect.signature(task_cls.__init__).parameters if p.endswith("_weight")]
-        unknown = sorted(set(task_kwargs) - set(valid))
-        if unknown:
-            raise GantryValueError(f"unknown argument(s) {unknown} for task {task!r}; valid weight arguments: {valid}")
         self.task: Task = task_cls(reward_type=reward_type, distance_threshold=distance_threshold, **task_kwargs)
+        self.obs_layout = self.task.obs
         if camera_id is None and camera_name is None:
             camera_name = C.CAMERA_OVERVIEW
         self.metadata = {"render_modes": RENDER_MODES, "render_fps": int(round(1.0 / (C.TIMESTEP * frame_skip)))}
-        n_obs = ROBOT_OBS_SIZE + self.task.obs_size
-        low = np.concatenate([ROBOT_OBS_LOW, self.task.obs_low])
-        high = np.concatenate([ROBOT_OBS_HIGH, self.task.obs_high])
+        low, high = self.obs_layout.low, self.obs_layout.high
         goal = spaces.Box(-WORLD_BOUND, WORLD_BOUND, shape=(3,), dtype=np.float64)
         observation_space = spaces.Dict(
             observation=spaces.Box(low, high, dtype=np.float64), achieved_goal=goal, desired_goal=goal
         )
         MujocoEnv.__init__(
             self,
-            str(assets_dir() / self.task.scene_file),
+            str(assets_dir() / C.SCENE_XML),  # the task adds its objects: _initialize_simulation
             frame_skip,
             observation_space=observation_space,
             render_mode=render_mode,
@@ -183,15 +133,23 @@ class GantryEnv(MujocoEnv):
         self.action_space = self.robot.action_space
         self.control_type = control_type
         self.reward_type = reward_type
-        self._n_obs = n_obs
+        self._n_obs = self.obs_layout.size
         self._ramp_chunks = TARGET_RAMP_CHUNKS if frame_skip % TARGET_RAMP_CHUNKS == 0 else 1
         self.robot.reset()
         self.task.reset(np.random.default_rng(0), None)
         mujoco.mj_forward(self.model, self.data)
 
+    # MujocoEnv calls this from __init__: the robot's scene with the task's objects, built with MjSpec.
+    def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        model = scene_spec(self.task, self.fullpath).compile()
+        # as MujocoEnv does: the offscreen buffer grows to the render size, never shrinks
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
+        return model, mujoco.MjData(model)
+
     # MujocoEnv calls this from __init__, before the robot exists; the robot sets the real space.
     def _set_action_space(self) -> spaces.Box:
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(ACTION_SIZES["ee"],), dtype=np.float32)
         return self.action_space
 
     # Skips MujocoEnv's mj_rnePostConstraint after every step: nothing here reads cacc/cfrc.
@@ -238,7 +196,7 @@ class GantryEnv(MujocoEnv):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        self._check_options(options)
+        self.check_reset_options(options)
         super(MujocoEnv, self).reset(seed=seed)  # gymnasium.Env.reset: seeds self.np_random
         mujoco.mj_resetData(self.model, self.data)
         self.robot.reset()
@@ -263,8 +221,8 @@ class GantryEnv(MujocoEnv):
     def reset_model(self) -> dict[str, np.ndarray]:  # type: ignore[override]  # MujocoEnv's hook; reset() does the work
         return self._observe()[0]
 
-    # --- internals -----------------------------------------------------------------------------
-    def _check_options(self, options: Mapping[str, Any] | None) -> None:
+    def check_reset_options(self, options: Mapping[str, Any] | None) -> None:
+        """Raise GantryValueError if ``reset(options=...)`` would fail; changes nothing."""
         if options is None:
             return
         if not isinstance(options, Mapping):
@@ -275,27 +233,26 @@ class GantryEnv(MujocoEnv):
             raise GantryValueError(f"unknown reset option(s) {unknown}; valid: {list(valid)}")
         self.task.check_options(options)
 
+    # --- internals -----------------------------------------------------------------------------
     def _observe(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         sim = self.sim
+        L = self.obs_layout
         q = sim.q.copy()
         qd = sim.qd
-        T, J = kinematics.fk_and_jacobian(q)
+        T, J = fk_and_jacobian(q)
         p_tcp = T[:3, 3].copy()
-        v_tcp = J[:3] @ qd
-        opening = self.robot.gripper_opening()
         o = np.empty(self._n_obs)
-        S = OBS_SLICES
-        o[S["q"]] = q
-        o[S["qd"]] = qd
-        o[S["tcp_pos"]] = p_tcp
-        o[S["tcp_vel"]] = v_tcp
-        o[S["gripper_opening"]] = opening
-        o[S["q_ref"]] = sim.q_ref
-        o[S["gripper_ref"]] = sim.gripper_ref
-        o[ROBOT_OBS_SIZE:] = self.task.observation(p_tcp, v_tcp)
+        o[L["q"]] = q
+        o[L["qd"]] = qd
+        o[L["tcp_pos"]] = p_tcp
+        o[L["tcp_vel"]] = J[:3] @ qd
+        o[L["gripper_opening"]] = self.robot.gripper_opening()
+        o[L["q_ref"]] = sim.q_ref
+        o[L["gripper_ref"]] = sim.gripper_ref
+        self.task.observe(o, p_tcp)
         achieved = self.task.achieved_goal(p_tcp)
         desired = self.task.goal.copy()
-        info = self.task.step_info(p_tcp, achieved, opening)
+        info = self.task.step_info(o, achieved)
         d = achieved - desired
         info["distance"] = math.sqrt(float(d @ d))
         info["is_success"] = float(self.task.success_from_distance(info["distance"]))

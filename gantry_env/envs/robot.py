@@ -24,15 +24,53 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from gantry_env import kinematics
+from gantry_env.envs.observation import ObsField, ObsLayout
 from gantry_env.envs.sim import GantrySim
 from gantry_env.errors import GantryValueError
+from gantry_env.kinematics.forward import fk_and_jacobian
 from gantry_env.kinematics.ik import Q_HOME, R_WORLD_TCP_DOWN, differential_ik_step
 from gantry_env.model import constants as C
 
 FloatArray = NDArray[np.float64]
 
-CONTROL_TYPES = ("ee", "joints")
+#: control type -> action size: the one list of control types
+ACTION_SIZES: dict[str, int] = {"ee": 4, "joints": 9}
+CONTROL_TYPES: tuple[str, ...] = tuple(ACTION_SIZES)
+
+
+def check_control_type(control_type: str) -> str:
+    """``control_type`` if it is one of :data:`CONTROL_TYPES`, else a GantryValueError listing them."""
+    if not isinstance(control_type, str) or control_type not in ACTION_SIZES:
+        raise GantryValueError(f"control_type must be one of {CONTROL_TYPES}; got {control_type!r}")
+    return control_type
+
+
+# Finite bounds of the observation (physically generous: nothing in a sane simulation reaches them).
+WORLD_BOUND = 5.0  # [m] positions
+MAX_JOINT_SPEED = 50.0  # [m/s, rad/s]
+MAX_TCP_SPEED = 20.0  # [m/s]
+_Q_SLACK = np.array([0.05, 0.05] + [0.2] * 6)  # (8,) past the joint ranges (soft limits)
+
+#: The robot's part of every observation. The servo targets are part of the state (the actions move
+#: them), so observing them keeps the observation Markov.
+ROBOT_OBS = ObsLayout(
+    [
+        ObsField(
+            "q",
+            8,
+            np.asarray(C.Q_LOWER) - _Q_SLACK,
+            np.asarray(C.Q_UPPER) + _Q_SLACK,
+            "m, rad",
+            "joint positions `girder_x`, `crab_y`, `joint1`…`joint6`",
+        ),
+        ObsField("qd", 8, -MAX_JOINT_SPEED, MAX_JOINT_SPEED, "m/s, rad/s", "joint velocities"),
+        ObsField("tcp_pos", 3, -WORLD_BOUND, WORLD_BOUND, "m", "tcp position (analytic FK)"),
+        ObsField("tcp_vel", 3, -MAX_TCP_SPEED, MAX_TCP_SPEED, "m/s", "tcp velocity (analytic Jacobian × q̇)"),
+        ObsField("gripper_opening", 1, -0.01, 2 * C.FINGER_RANGE[1] + 0.01, "m", "distance between the pads"),
+        ObsField("q_ref", 8, C.Q_LOWER, C.Q_UPPER, "m, rad", "servo targets of the 8 axes (what the actions move)"),
+        ObsField("gripper_ref", 1, C.FINGER_RANGE[0], C.FINGER_RANGE[1], "m", "gripper servo target"),
+    ]
+)
 
 TARGET_MARGIN = np.array([0.005, 0.005, 0.03, 0.03, 0.03, 0.03, 0.03, 0.03])  # (8,) [m, m, rad x 6]
 MAX_LEAD_STEPS = 3.0  # targets stay within 3 control steps at full speed of the measured joints
@@ -44,12 +82,9 @@ class GantryRobot:
     """Action space and action -> servo targets for one :class:`GantrySim`."""
 
     def __init__(self, sim: GantrySim, control_type: str = "ee") -> None:
-        if control_type not in CONTROL_TYPES:
-            raise GantryValueError(f"control_type must be one of {CONTROL_TYPES}; got {control_type!r}")
         self.sim = sim
-        self.control_type = control_type
-        n = 4 if control_type == "ee" else 9
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
+        self.control_type = check_control_type(control_type)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(ACTION_SIZES[control_type],), dtype=np.float32)
         self.q_home = Q_HOME  # (8,) posture of the differential IK's null-space term
         self.R_down = R_WORLD_TCP_DOWN  # (3, 3) gripper pointing down: the home orientation
         self.dq_max = C.VELOCITY_LIMIT * C.CONTROL_DT  # (8,) [m, rad] per control step
@@ -74,7 +109,7 @@ class GantryRobot:
         sim = self.sim
         q_ref = sim.q_ref.copy()  # (8,)
         if self.control_type == "ee":
-            T_ref, J_ref = kinematics.fk_and_jacobian(q_ref)
+            T_ref, J_ref = fk_and_jacobian(q_ref)
             p_des = self._p_des
             np.multiply(action[:3], C.MAX_EE_STEP, out=p_des)
             p_des += T_ref[:3, 3]

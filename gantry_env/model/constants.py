@@ -28,7 +28,10 @@ SITE_TARGET = "target"  # goal marker (visual only)
 
 BODY_GIRDER = "girder"
 BODY_CRAB = "crab"
-BODY_OBJECT = "object"  # the box of pick-and-place
+BODY_OBJECT = "object"  # the box of pick-and-place (added to the scene by its task)
+GEOM_OBJECT = "object"
+SITE_OBJECT = "object"
+PAD_GEOMS: tuple[str, ...] = ("finger_left_pad", "finger_right_pad")  # the fingertip pads
 JOINT_OBJECT = "object_free"
 KEYFRAME_HOME = "home"
 CAMERA_OVERVIEW = "overview"  # fixed, the whole gantry

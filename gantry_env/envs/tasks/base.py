@@ -1,16 +1,28 @@
-"""What every task provides: scene, goal sampling, task observation, reward and success."""
+"""What every task declares: scene objects, observation layout, goals and reset options, reward terms, success.
+
+A task is one file: a subclass of :class:`Task` that sets the class attributes below and implements
+the abstract methods, plus its scripted policy (a :class:`~gantry_env.policies.scripted.ScriptedPolicy`
+subclass named by ``scripted_policy``). Registering it is one row of the table in
+:mod:`gantry_env.registration`. See ``docs/adding_a_task.md``.
+"""
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
+import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from gantry_env.envs.observation import ObsLayout
 from gantry_env.envs.sim import GantrySim
 from gantry_env.errors import GantryValueError
+
+if TYPE_CHECKING:
+    from gantry_env.policies.scripted import ScriptedPolicy
 
 FloatArray = NDArray[np.float64]
 REWARD_TYPES = ("sparse", "dense")
@@ -31,59 +43,94 @@ def info_column(info: Any, key: str, batch_shape: tuple[int, ...]) -> FloatArray
     raise GantryValueError(f"info must be a dict or a sequence of dicts; got {type(info).__name__}")
 
 
+def _finite(x: Any, name: str, what: str) -> float:
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        raise GantryValueError(f"{name} must be {what}; got {x!r}") from None
+    if isinstance(x, bool) or not math.isfinite(v):
+        raise GantryValueError(f"{name} must be {what}; got {x!r}")
+    return v
+
+
 class Task(ABC):
-    """A task: which scene it needs, how goals are drawn, what is observed and rewarded."""
+    """A task: the objects it adds to the scene, how goals are drawn, what is observed and rewarded."""
 
-    #: MJCF file (in assets/) of the scene this task needs
-    scene_file: str
-    #: size of the task's part of the observation
-    obs_size: int
-    #: bounds of the task's part of the observation
-    obs_low: FloatArray = np.zeros(0)
-    obs_high: FloatArray = np.zeros(0)
-    #: names of the dense reward terms, in order; each has a weight argument ``<term>_weight``
-    reward_terms: tuple[str, ...]
+    #: the name ``GantryEnv(task=...)`` takes
+    name: ClassVar[str]
+    #: the registered ``max_episode_steps`` of its ids
+    max_episode_steps: ClassVar[int]
+    #: the whole observation vector: ``ROBOT_OBS + ObsLayout(<the task's fields>)``
+    obs: ClassVar[ObsLayout]
+    #: dense reward terms in order, each with its default weight (the env argument ``<term>_weight``)
+    reward_weights: ClassVar[Mapping[str, float]]
+    #: keys ``reset(options=...)`` accepts
+    option_keys: ClassVar[tuple[str, ...]] = ("goal",)
+    #: its scripted Jacobian-IK controller (``make_scripted_policy`` builds it)
+    scripted_policy: ClassVar[type[ScriptedPolicy]]
 
-    def __init__(self, reward_type: str = "sparse", distance_threshold: float = 0.05) -> None:
+    def __init__(self, reward_type: str = "sparse", distance_threshold: float = 0.05, **weights: float) -> None:
         if reward_type not in REWARD_TYPES:
             raise GantryValueError(f"reward_type must be one of {REWARD_TYPES}; got {reward_type!r}")
-        if not (np.isfinite(distance_threshold) and distance_threshold > 0):
+        threshold = _finite(distance_threshold, "distance_threshold", "a positive number [m]")
+        if threshold <= 0:
             raise GantryValueError(f"distance_threshold must be a positive number [m]; got {distance_threshold!r}")
+        valid = self.weight_arguments()
+        unknown = sorted(set(weights) - set(valid))
+        if unknown:
+            raise GantryValueError(
+                f"unknown argument(s) {unknown} for task {self.name!r}; valid weight arguments: {list(valid)}"
+            )
+        given = {k: _finite(v, k, "a finite number") for k, v in weights.items()}
         self.reward_type = reward_type
-        self.distance_threshold = float(distance_threshold)
+        self.distance_threshold = threshold
+        self.weights: dict[str, float] = {t: given.get(f"{t}_weight", float(w)) for t, w in self.reward_weights.items()}
         self.goal = np.zeros(3)
 
-    #: keys ``reset(options=...)`` accepts
-    option_keys: tuple[str, ...] = ("goal",)
+    @classmethod
+    def weight_arguments(cls) -> tuple[str, ...]:
+        """The env arguments that set the dense terms' weights: ``<term>_weight`` for each term."""
+        return tuple(f"{t}_weight" for t in cls.reward_weights)
 
+    @property
+    def reward_terms(self) -> tuple[str, ...]:
+        return tuple(self.reward_weights)
+
+    # --- scene --------------------------------------------------------------------------------
+    def build_scene(self, spec: mujoco.MjSpec) -> None:
+        """Add the task's objects to the robot's scene (``scene.xml`` as an ``MjSpec``); default: none."""
+        return None
+
+    def bind(self, sim: GantrySim) -> None:
+        """Attach to the simulation (called once by the env, after the model is compiled)."""
+        self.sim = sim
+
+    # --- episode --------------------------------------------------------------------------------
     @abstractmethod
     def check_options(self, options: Mapping[str, Any]) -> None:
         """Raise GantryValueError if an option's value is invalid (nothing is changed)."""
-
-    def bind(self, sim: GantrySim) -> None:
-        """Attach to the simulation (called once by the env)."""
-        self.sim = sim
 
     @abstractmethod
     def reset(self, np_random: np.random.Generator, options: Mapping[str, Any] | None) -> None:
         """Draw (or take from ``options``) the goal and the scene's objects; the robot is already at home."""
 
     @abstractmethod
-    def observation(self, p_tcp: FloatArray, v_tcp: FloatArray) -> FloatArray:
-        """The task's part of the observation."""
+    def observe(self, obs: FloatArray, p_tcp: FloatArray) -> None:
+        """Write the task's fields of :attr:`obs` into the observation vector ``obs`` (the robot's are there)."""
 
     @abstractmethod
     def achieved_goal(self, p_tcp: FloatArray) -> FloatArray:
         """(3,) what is compared with the goal."""
 
     @abstractmethod
-    def step_info(self, p_tcp: FloatArray, achieved: FloatArray, opening: float) -> dict[str, Any]:
-        """Per-step info: goal-independent reward terms and whatever compute_reward needs."""
+    def step_info(self, obs: FloatArray, achieved: FloatArray) -> dict[str, Any]:
+        """Per-step info from the observation vector: goal-independent reward terms, what compute_reward needs."""
 
     @abstractmethod
     def compute_terms(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Any) -> dict[str, FloatArray]:
-        """Weighted dense reward terms, vectorised over leading batch dimensions."""
+        """Weighted dense reward terms (one per ``reward_weights`` key), vectorised over leading batch dimensions."""
 
+    # --- success and reward (one rule each) -------------------------------------------------------
     def success_from_distance(self, distance: Any) -> Any:
         """1.0 where ``distance`` [m] is below the threshold, else 0.0 (float for a float, array for an array)."""
         return np.less(distance, self.distance_threshold) * 1.0

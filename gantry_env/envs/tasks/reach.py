@@ -7,26 +7,38 @@ from typing import Any
 
 import numpy as np
 
+from gantry_env.envs.observation import ObsLayout
+from gantry_env.envs.robot import ROBOT_OBS
 from gantry_env.envs.tasks.base import FloatArray, Task, goal_distance
-from gantry_env.model import constants as C
+from gantry_env.policies.scripted import ScriptedPolicy
 
 #: Targets are drawn uniformly in this box [m]: the floor under the frame (the gantry must travel for
 #: most of them) and the heights the arm reaches with the gripper pointing down.
 GOAL_LOW = np.array([-0.9, -0.55, 0.04])
 GOAL_HIGH = np.array([0.9, 0.55, 0.20])
 
+#: the robot's fields only: the target is the desired goal
+REACH_OBS = ROBOT_OBS + ObsLayout([])
+
+
+class ScriptedReach(ScriptedPolicy):
+    """Straight to the target, gripper open."""
+
+    obs = REACH_OBS
+
+    def plan(self, obs: dict[str, FloatArray]) -> tuple[FloatArray, float]:
+        return np.asarray(obs["desired_goal"], dtype=np.float64), 1.0
+
 
 class Reach(Task):
-    scene_file = C.SCENE_XML
-    obs_size = 0
-    reward_terms = ("distance",)
+    """Bring the tcp within ``distance_threshold`` of a target; dense: ``-distance_weight * |tcp - target|``."""
 
-    def __init__(
-        self, reward_type: str = "sparse", distance_threshold: float = 0.05, distance_weight: float = 1.0
-    ) -> None:
-        super().__init__(reward_type, distance_threshold)
-        self.distance_weight = float(distance_weight)
-        self._empty = np.zeros(0)
+    name = "reach"
+    max_episode_steps = 100  # the scripted controller needs at most ~46
+    obs = REACH_OBS
+    reward_weights = {"distance": 1.0}
+    option_keys = ("goal",)
+    scripted_policy = ScriptedReach
 
     def check_options(self, options: Mapping[str, Any]) -> None:
         self._option_vector(options, "goal", GOAL_LOW, GOAL_HIGH)
@@ -36,14 +48,14 @@ class Reach(Task):
         self.goal = goal if goal is not None else np_random.uniform(GOAL_LOW, GOAL_HIGH)
         self.sim.set_target_marker(self.goal)
 
-    def observation(self, p_tcp: FloatArray, v_tcp: FloatArray) -> FloatArray:
-        return self._empty
+    def observe(self, obs: FloatArray, p_tcp: FloatArray) -> None:
+        return None  # no fields of its own
 
     def achieved_goal(self, p_tcp: FloatArray) -> FloatArray:
         return p_tcp.copy()
 
-    def step_info(self, p_tcp: FloatArray, achieved: FloatArray, opening: float) -> dict[str, Any]:
+    def step_info(self, obs: FloatArray, achieved: FloatArray) -> dict[str, Any]:
         return {}
 
     def compute_terms(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Any) -> dict[str, FloatArray]:
-        return {"distance": -self.distance_weight * goal_distance(achieved_goal, desired_goal)}
+        return {"distance": -self.weights["distance"] * goal_distance(achieved_goal, desired_goal)}
