@@ -1,15 +1,13 @@
-"""Inverse kinematics (gantry_env.ik): convergence, honesty of `converged`, ranges, bad input, the step."""
+"""Inverse kinematics (gantry_env.kinematics.ik): convergence, honest `converged`, ranges, bad input, the DLS law."""
 
 from __future__ import annotations
-
-import time
 
 import numpy as np
 import pytest
 
 from gantry_env import kinematics as K
 from gantry_env.errors import GantryValueError
-from gantry_env.kinematics import ik
+from gantry_env.kinematics import dls, ik
 from gantry_env.model import constants as C
 
 TOL = 1e-6  # [m] and [rad]
@@ -223,45 +221,97 @@ def test_gantry_ik_respects_ranges_when_q0_is_outside() -> None:
 
 
 # ----------------------------------------------------------------------------------------------
-# The control step
+# The DLS law and the per-step differential IK
 # ----------------------------------------------------------------------------------------------
-def test_step_moves_tcp_towards_target_and_stays_in_range() -> None:
-    q = ik.Q_HOME.copy()
-    p_des = K.fk(q)[:3, 3] + np.array([0.6, -0.4, -0.05])
-    d_prev = np.linalg.norm(K.fk(q)[:3, 3] - p_des)
+def _dls_oracle(J: np.ndarray, e: np.ndarray, w_inv: np.ndarray, lam2: float, dq0: np.ndarray) -> np.ndarray:
+    """argmin |J dq - e|^2 + lam2 |dq - dq0|_W^2 by a stacked least-squares problem (no code from dls)."""
+    n = J.shape[1]
+    free = w_inv > 0.0
+    A = np.vstack([J[:, free], np.sqrt(lam2) * np.diag(1.0 / np.sqrt(w_inv[free]))])
+    b = np.concatenate([e - J @ dq0, np.zeros(int(free.sum()))])
+    d = np.zeros(n)
+    d[free] = np.linalg.lstsq(A, b, rcond=None)[0]
+    return dq0 + d  # frozen joints (w_inv = 0) move by dq0 alone
+
+
+def test_dls_step_is_the_weighted_damped_least_squares_solution() -> None:
+    rng = np.random.default_rng(3)
+    for k in range(50):
+        m = 3 if k % 2 else 6
+        q = rng.uniform(C.Q_LOWER, C.Q_UPPER)
+        J = K.jacobian(q)[:m]
+        e = rng.normal(0.0, 0.1, m)
+        w_inv = rng.uniform(0.1, 5.0, 8)
+        w_inv[rng.random(8) < 0.2] = 0.0  # some joints frozen
+        dq0 = rng.normal(0.0, 0.1, 8)
+        lam2 = 10.0 ** rng.uniform(-6, -2)
+        dq = dls.dls_step(J, e, w_inv, lam2, dq0)
+        np.testing.assert_allclose(dq, _dls_oracle(J, e, w_inv, lam2, dq0), atol=1e-9)
+        assert np.array_equal(dq[w_inv == 0.0], dq0[w_inv == 0.0])
+        np.testing.assert_allclose(dls.dls_step(J, e, w_inv, lam2), _dls_oracle(J, e, w_inv, lam2, 0 * dq0), atol=1e-9)
+
+
+def test_differential_ik_step_is_the_control_law() -> None:
+    """Away from the limits: one DLS step with the controller's parameters on [p error; k_r * rotation error]."""
+    rng = np.random.default_rng(4)
+    lo, hi = np.asarray(C.Q_LOWER), np.asarray(C.Q_UPPER)
     for _ in range(30):
-        q = ik.gantry_ik_step(q, p_des, ik.R_WORLD_TCP_DOWN)
-        assert q.shape == (8,)
-        assert np.all(q >= C.Q_LOWER) and np.all(q <= C.Q_UPPER)
-        d = np.linalg.norm(K.fk(q)[:3, 3] - p_des)
-        assert d < d_prev or d < 1e-6
-        d_prev = d
+        q = rng.uniform(lo + 0.1, hi - 0.1)
+        T, J = K.fk_and_jacobian(q)
+        p_des = T[:3, 3] + rng.normal(0.0, 0.05, 3)
+        dq = ik.differential_ik_step(q, T, J, p_des, ik.R_WORLD_TCP_DOWN, ik.Q_HOME)
+        Re = ik.R_WORLD_TCP_DOWN @ T[:3, :3].T
+        e_rot = 0.5 * np.array([Re[2, 1] - Re[1, 2], Re[0, 2] - Re[2, 0], Re[1, 0] - Re[0, 1]])  # sin(angle) axis
+        k_r = dls.ROT_WEIGHT
+        e = np.concatenate([p_des - T[:3, 3], k_r * e_rot])
+        Jt = np.vstack([J[:3], k_r * J[3:]])
+        dq0 = np.r_[0.0, 0.0, dls.CONTROL_POSTURE_GAIN * (ik.Q_HOME[2:] - q[2:])]  # arm only
+        ref = _dls_oracle(Jt, e, dls.CONTROL_JOINT_WEIGHT_INV, dls.CONTROL_DAMPING, dq0)
+        np.testing.assert_allclose(dq, ref, atol=1e-9)
+
+
+def _run_controller(q: np.ndarray, p_des: np.ndarray, steps: int) -> np.ndarray:
+    lo, hi = np.asarray(C.Q_LOWER), np.asarray(C.Q_UPPER)
+    for _ in range(steps):
+        T, J = K.fk_and_jacobian(q)
+        q = np.clip(q + ik.differential_ik_step(q, T, J, p_des, ik.R_WORLD_TCP_DOWN, ik.Q_HOME, lo, hi), lo, hi)
+    return q
+
+
+def test_differential_ik_converges_and_the_gantry_carries_the_move() -> None:
+    q0 = ik.Q_HOME.copy()
+    p0 = K.fk(q0)[:3, 3]
+    # horizontal move: the gantry takes it all, the posture term brings the arm back to home exactly
+    p_des = p0 + np.array([0.6, -0.4, 0.0])
+    q = _run_controller(q0, p_des, 100)
     T = K.fk(q)
-    assert d_prev < 1e-4
-    assert _rot_err(ik.R_WORLD_TCP_DOWN, T[:3, :3]) < 1e-3  # gripper still pointing down
-    assert np.abs(q[2:] - ik.Q_HOME[2:]).max() < 0.3  # the gantry carried the move, not the arm
+    assert np.linalg.norm(T[:3, 3] - p_des) < 1e-9
+    assert _rot_err(ik.R_WORLD_TCP_DOWN, T[:3, :3]) < 1e-9  # gripper still pointing down
+    assert np.abs(q[2:] - ik.Q_HOME[2:]).max() < 1e-5
+    assert q[:2] == pytest.approx(ik.Q_HOME[:2] + [0.6, -0.4], abs=1e-5)
+    # a move down needs the arm: the damped law balances the task against the posture pull, a
+    # steady-state offset well under a millimetre remains
+    p_des = p0 + np.array([0.6, -0.4, -0.05])
+    q = _run_controller(q0, p_des, 100)
+    T = K.fk(q)
+    assert np.linalg.norm(T[:3, 3] - p_des) < 1e-3
+    assert np.linalg.norm(T[:2, 3] - p_des[:2]) < 1e-6  # horizontally exact (the gantry)
+    assert _rot_err(ik.R_WORLD_TCP_DOWN, T[:3, :3]) < 5e-3  # [rad] (0.3 deg)
 
 
-def test_step_unreachable_target_keeps_range() -> None:
+def test_differential_ik_freezes_an_axis_pushed_past_its_limit() -> None:
+    """girder_x at its lower limit, target further in -x: girder_x does not move, the arm reaches."""
     q = ik.Q_HOME.copy()
-    out = np.empty(8)
-    for _ in range(40):
-        r = ik.gantry_ik_step(q, [3.0, -2.0, 0.5], out=out, iterations=2)
-        assert r is out
-        q = out.copy()
-        assert np.all(q >= C.Q_LOWER) and np.all(q <= C.Q_UPPER)
-    assert q[0] == pytest.approx(C.Q_UPPER[0]) and q[1] == pytest.approx(C.Q_LOWER[1])
-
-
-def test_step_is_fast() -> None:
-    q = ik.Q_HOME.copy()
-    p = K.fk(q)[:3, 3] + 0.05
-    ts = []
-    for _ in range(200):
-        t0 = time.perf_counter()
-        ik.gantry_ik_step(q, p, ik.R_WORLD_TCP_DOWN)
-        ts.append(time.perf_counter() - t0)
-    assert np.median(ts) < 1e-3  # [s] (about 0.1 ms on an idle core; loose for a shared machine)
+    q[0] = C.Q_LOWER[0]
+    T, J = K.fk_and_jacobian(q)
+    p_des = T[:3, 3] + np.array([-0.05, 0.02, 0.0])
+    dq = ik.differential_ik_step(q, T, J, p_des, ik.R_WORLD_TCP_DOWN, ik.Q_HOME, np.asarray(C.Q_LOWER), C.Q_UPPER)
+    assert dq[0] == 0.0
+    assert np.abs(dq[2:]).max() > 1e-3  # the arm takes the move instead
+    q_end = _run_controller(q, p_des, 100)
+    assert q_end[0] == C.Q_LOWER[0]
+    assert np.linalg.norm(K.fk(q_end)[:3, 3] - p_des) < 1e-3  # the arm's steady-state offset, see above
+    assert np.linalg.norm(K.fk(q_end)[:3, 3] - p_des) < 0.1 * np.linalg.norm(T[:3, 3] - p_des)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -320,15 +370,3 @@ def test_bad_arguments_raise() -> None:
         ik.arm_ik_track(np.zeros((5, 2)), np.zeros(6))
     with pytest.raises(GantryValueError):
         ik.arm_ik_analytic(np.zeros(7))
-
-
-def test_step_bad_input_raises() -> None:
-    q, p = ik.Q_HOME.copy(), np.zeros(3)
-    for args in ((np.zeros(6), p), (q, np.zeros(2)), (q * np.nan, p), (q, [np.inf, 0, 0])):
-        with pytest.raises(GantryValueError):
-            ik.gantry_ik_step(*args)
-    for R in (np.eye(4), np.full((3, 3), np.nan), 2.0 * np.eye(3)):
-        with pytest.raises(GantryValueError):
-            ik.gantry_ik_step(q, p, R)
-    with pytest.raises(GantryValueError):
-        ik.gantry_ik_step(q, p, iterations=0)

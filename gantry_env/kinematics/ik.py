@@ -44,10 +44,13 @@ What is here
   by weighted DLS (8 DOF) when needed. Fallbacks: DLS from ``q0`` with a null-space posture term,
   then DLS from seeded random in-range restarts.
 
-- :func:`gantry_ik_step` -- one (or a few) weighted-DLS iterations for a Cartesian controller: the
-  gantry axes are cheap in the joint metric (they carry the long moves), a null-space term pulls the
-  arm towards home, the Cartesian error is capped per iteration and the result is clipped to the
-  ranges. About 0.1 ms per iteration.
+- :func:`differential_ik_step` -- one weighted-DLS step per control period, the law of the envs'
+  Cartesian control: the gantry axes are cheap in the joint metric (they carry the long moves), a
+  null-space term pulls the arm towards home, axes at a limit that the step would push further out
+  are frozen.
+
+Every Jacobian step above is the one damped-least-squares law of :mod:`gantry_env.kinematics.dls`,
+with the parameters named there; rotations come from :mod:`gantry_env.kinematics.so3`.
 
 Every solver checks its final answer with :mod:`gantry_env.kinematics` (``arm_fk`` / ``fk``):
 ``IKResult.converged`` is true only if the position error is at most ``tol_pos``, the rotation error
@@ -60,13 +63,12 @@ import math
 from dataclasses import dataclass
 from typing import Any, Literal
 
-import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from gantry_env.errors import GantryValueError
+from gantry_env.kinematics import dls, so3
 from gantry_env.kinematics import forward as K
-from gantry_env.kinematics import so3
 from gantry_env.kinematics.so3 import rotation_error, rotation_error_vector
 from gantry_env.model.constants import (
     ARM_BASE_HEIGHT,
@@ -92,7 +94,6 @@ __all__ = [
     "arm_ik_analytic",
     "arm_ik_track",
     "gantry_ik",
-    "gantry_ik_step",
     "rotation_error",
 ]
 
@@ -118,11 +119,7 @@ _Q_HI = np.asarray(Q_UPPER, dtype=np.float64)  # (8,)
 _ARM_LO_T = tuple(float(v) for v in _ARM_LO)
 _ARM_HI_T = tuple(float(v) for v in _ARM_HI)
 _RANGE_TOL = 1e-10  # [rad] a closed-form branch this far past a limit is clipped, not dropped
-_W_ROT = 0.1  # [m/rad] rotation rows of the task are scaled by this (a 0.1 m lever)
-_LAMBDA0 = 1e-3  # [m] base damping of DLS (weighted task units)
-_MAX_DQ = 0.4  # [rad] or [m] largest joint step of one DLS iteration
 _FLIP = np.array([1.0, -1.0, -1.0])  # R_WORLD_ARMBASE = diag(_FLIP)
-_EYE6 = np.eye(6)
 
 
 @dataclass(frozen=True)
@@ -317,7 +314,7 @@ def _gantry_pose_jac(q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]
 
 
 def _task(
-    p: FloatArray, R: FloatArray, J: FloatArray, p_t: FloatArray, R_t: FloatArray | None, w_rot: float
+    p: FloatArray, R: FloatArray, J: FloatArray, p_t: FloatArray, R_t: FloatArray | None
 ) -> tuple[FloatArray, FloatArray, float, float]:
     """Weighted task error e and Jacobian rows Jt for the current pose, plus (pos, rot) errors."""
     e_p = p_t - p
@@ -325,9 +322,9 @@ def _task(
     if R_t is None:
         return e_p, J[:3], pos, 0.0
     w, rot = so3.log(R_t @ R.T)
-    e = np.concatenate((e_p, w_rot * w))
+    e = np.concatenate((e_p, dls.ROT_WEIGHT * w))
     Jt = J.copy()
-    Jt[3:] *= w_rot
+    Jt[3:] *= dls.ROT_WEIGHT
     return e, Jt, pos, rot
 
 
@@ -342,27 +339,28 @@ def _dls_iterate(
     tol_pos: float,
     tol_rot: float,
     max_iters: int,
-    joint_weight: FloatArray | None = None,
+    joint_weight_inv: FloatArray | None = None,
     q_posture: FloatArray | None = None,
     posture_gain: float = 0.0,
 ) -> tuple[FloatArray, int]:
     """Damped-least-squares iterations from q (clamped to [lo, hi]); returns (q, iterations).
 
-    dq = W^-1 J^T (J W^-1 J^T + lambda^2 I)^-1 e with lambda^2 = lambda0^2 + |e|^2 (Levenberg-Marquardt
-    damping: large far away, small near the goal), |dq|_inf capped at _MAX_DQ; joints that the step
-    would push past a limit are clamped and dropped from the step, which is then recomputed. With
-    q_posture, (I - J# J) posture_gain (q_posture - q) is added (null-space posture term).
+    Each iteration is one step of the DLS law (:func:`gantry_env.kinematics.dls.dls_step`) with
+    Levenberg-Marquardt damping ``lambda^2 = SOLVER_DAMPING + |e|^2`` (large far away, small near the
+    goal), |dq|_inf capped at ``SOLVER_MAX_DQ``; joints that the step would push past a limit are
+    frozen (inverse weight 0) and the step is solved again. With q_posture, the posture step
+    ``posture_gain (q_posture - q)`` is added in the task's null space.
     """
     n = q.shape[0]
     q = np.clip(q, lo, hi)
-    w_inv0 = np.ones(n) if joint_weight is None else 1.0 / joint_weight
+    w_inv0 = np.ones(n) if joint_weight_inv is None else joint_weight_inv
     best_q, best_err = q.copy(), math.inf
     stall = 0
     it = 0
     for it in range(1, max_iters + 1):  # noqa: B007
         p, R, J = pose_jac(q)
-        e, Jt, pos, rot = _task(p, R, J, p_t, R_t, _W_ROT)
-        err = pos + _W_ROT * rot
+        e, Jt, pos, rot = _task(p, R, J, p_t, R_t)
+        err = pos + dls.ROT_WEIGHT * rot
         if pos <= 0.5 * tol_pos and rot <= 0.5 * tol_rot:
             return q, it - 1
         if err < best_err * (1.0 - 1e-3):
@@ -371,22 +369,14 @@ def _dls_iterate(
             stall += 1
             if stall >= 12:
                 break
-        lam2 = _LAMBDA0 * _LAMBDA0 + float(e @ e)
+        lam2 = dls.SOLVER_DAMPING + float(e @ e)
+        dq0 = posture_gain * (q_posture - q) if q_posture is not None and posture_gain > 0.0 and err > 1e-4 else None
         w_inv = w_inv0.copy()
-        m = Jt.shape[0]
         for _ in range(3):
-            JW = Jt * w_inv  # (m, n)
-            A = JW @ Jt.T + lam2 * np.eye(m)
-            if q_posture is not None and posture_gain > 0.0 and err > 1e-4:
-                sol = np.linalg.solve(A, np.column_stack((e, Jt)))  # (m, 1 + n)
-                dq = JW.T @ sol[:, 0]
-                z = posture_gain * (q_posture - q)
-                dq += z - JW.T @ (sol[:, 1:] @ z)  # + (I - J# J) z
-            else:
-                dq = JW.T @ np.linalg.solve(A, e)
+            dq = dls.dls_step(Jt, e, w_inv, lam2, dq0)
             big = float(np.abs(dq).max())
-            if big > _MAX_DQ:
-                dq *= _MAX_DQ / big
+            if big > dls.SOLVER_MAX_DQ:
+                dq *= dls.SOLVER_MAX_DQ / big
             q_new = q + dq
             out = ((q_new < lo) | (q_new > hi)) & (w_inv > 0.0)
             if not out.any():
@@ -395,7 +385,7 @@ def _dls_iterate(
         q = np.clip(q_new, lo, hi)
     p, R, _ = pose_jac(q)
     pos, rot = _errors(p, R, p_t, R_t)
-    if pos + _W_ROT * rot < best_err:
+    if pos + dls.ROT_WEIGHT * rot < best_err:
         best_q = q
     return best_q, it
 
@@ -603,7 +593,6 @@ def arm_ik_track(
 _GRID_Q1 = np.linspace(-math.pi, math.pi, 16, endpoint=False)  # joint 1 candidates [rad]
 _GRID_Q3 = np.linspace(-_HALF_PI, _HALF_PI, 13)  # joint 3 candidates [rad]
 _GRID_S = np.linspace(-math.pi, math.pi, 25)  # forearm angle q2 + q3 candidates [rad]
-_STEP_JOINT_WEIGHT = np.array([0.05, 0.05, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0])  # gantry axes are cheap
 # World-frame tilts tried, in this order, for position-only gantry targets: 45, 90, 135 deg about
 # +-x and +-y, then 180 deg about x.
 _TILTS = [
@@ -791,7 +780,7 @@ def gantry_ik(
         q_posture: (8,) posture the arm is drawn to (its gantry entries are unused), default home.
         restarts: random in-range restarts (seeded by ``rng_seed``) if everything else failed.
         mode: ``"global"`` (default): the closed-form search first. ``"local"``: weighted DLS from
-            ``q0`` first (gantry axes cheap, as in :func:`gantry_ik_step`; no posture term), the
+            ``q0`` first (gantry axes cheap, ``dls.SOLVER_LOCAL_JOINT_WEIGHT_INV``; no posture term), the
             global search only if that fails -- for tracking a path point by point (fewer jumps).
 
     Returns:
@@ -829,7 +818,7 @@ def gantry_ik(
             tol_pos=tol_pos,
             tol_rot=tol_rot,
             max_iters=max_iters,
-            joint_weight=_STEP_JOINT_WEIGHT,
+            joint_weight_inv=dls.SOLVER_LOCAL_JOINT_WEIGHT_INV,
         )
         res = _gantry_result(q, p_t, R_t, tol_pos, tol_rot, iters)
         if res.converged:
@@ -888,110 +877,20 @@ def gantry_ik(
         res = _gantry_result(q, p_t, R_t, tol_pos, tol_rot, iters)
         if res.converged:
             return res
-        if best is None or res.pos_error + _W_ROT * res.rot_error < best.pos_error + _W_ROT * best.rot_error:
+        if (
+            best is None
+            or res.pos_error + dls.ROT_WEIGHT * res.rot_error < best.pos_error + dls.ROT_WEIGHT * best.rot_error
+        ):
             best = res
     assert best is not None
     return IKResult(best.q, False, best.pos_error, best.rot_error, iters)
 
 
 # ----------------------------------------------------------------------------------------------
-# One control step
-# ----------------------------------------------------------------------------------------------
-_ARM_MASK = np.array([0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0])
-_STEP_W_INV = 1.0 / _STEP_JOINT_WEIGHT
-
-
-def gantry_ik_step(
-    q: ArrayLike,
-    p_des: ArrayLike,
-    R_des: ArrayLike | None = None,
-    *,
-    iterations: int = 1,
-    max_step_pos: float = 0.1,
-    max_step_rot: float = 0.5,
-    posture_gain: float = 0.1,
-    q_posture: ArrayLike | None = None,
-    damping: float = _LAMBDA0,
-    out: FloatArray | None = None,
-) -> FloatArray:
-    """Joint target (8,) that moves the tcp from its pose at ``q`` towards ``p_des``, ``R_des``.
-
-    For a Cartesian controller, once per control step: ``iterations`` weighted damped-least-squares
-    iterations (default 1, ~0.1 ms each). The gantry axes weigh 0.05 in the joint metric, so they
-    carry the long moves; a null-space term pulls the arm towards ``q_posture`` (home) with gain
-    ``posture_gain`` per iteration; the Cartesian error of one iteration is capped at ``max_step_pos``
-    [m] and ``max_step_rot`` [rad], and the result is clipped to the joint ranges. Called every step
-    from the current (or last commanded) q it converges to an exact solution for reachable targets.
-
-    Args:
-        q: (8,) current joint values (clipped to the ranges first).
-        p_des: (3,) desired world position of the tcp [m].
-        R_des: (3, 3) desired world orientation of the tcp, default :data:`R_WORLD_TCP_DOWN`.
-        out: optional (8,) float64 array to write the result into (also returned).
-
-    Returns:
-        (8,) joint target within Q_LOWER..Q_UPPER.
-    """
-    qc = np.asarray(q, dtype=np.float64)
-    p_d = np.asarray(p_des, dtype=np.float64)
-    if qc.shape != (8,) or p_d.shape != (3,):
-        raise GantryValueError(
-            f"gantry_ik_step needs q of shape (8,) and p_des of shape (3,); got {qc.shape} and {p_d.shape}"
-        )
-    if R_des is None:
-        R_d = R_WORLD_TCP_DOWN
-    else:
-        R_d = np.asarray(R_des, dtype=np.float64)
-        if R_d.shape != (3, 3):
-            raise GantryValueError(f"R_des must have shape (3, 3); got {R_d.shape}")
-    if not (np.isfinite(qc).all() and np.isfinite(p_d).all() and np.isfinite(R_d).all()):
-        raise GantryValueError("gantry_ik_step: q, p_des and R_des must be finite (got NaN or inf)")
-    if R_des is not None and R_des is not R_WORLD_TCP_DOWN:
-        R_d = so3.as_rotation(R_d, "R_des")
-    qp = Q_HOME if q_posture is None else _as_vector(q_posture, 8, "q_posture", "joint values")
-    n_it = _check_int(iterations, "iterations", 1)
-    qc = np.clip(qc, _Q_LO, _Q_HI)
-    lam2 = float(damping) ** 2
-    rhs = np.empty((6, 9))
-    w_inv = _STEP_W_INV
-    for _ in range(n_it):
-        T, J = K.fk_and_jacobian(qc)
-        e = np.empty(6)
-        e[:3] = p_d - T[:3, 3]
-        n_p = math.sqrt(float(e[:3] @ e[:3]))
-        if n_p > max_step_pos:
-            e[:3] *= max_step_pos / n_p
-        w, ang = so3.log(R_d @ T[:3, :3].T)
-        if ang > max_step_rot:
-            w *= max_step_rot / ang
-        e[3:] = _W_ROT * w
-        J[3:] *= _W_ROT
-        JW = J * w_inv  # (6, 8)
-        rhs[:, 0] = e
-        rhs[:, 1:] = J
-        sol = np.linalg.solve(JW @ J.T + lam2 * _EYE6, rhs)  # (6, 9)
-        z = posture_gain * (qp - qc) * _ARM_MASK
-        dq = JW.T @ (sol[:, 0] - sol[:, 1:] @ z) + z
-        big = float(np.abs(dq[2:]).max())
-        if big > _MAX_DQ:
-            dq *= _MAX_DQ / big
-        qc = np.clip(qc + dq, _Q_LO, _Q_HI)
-    if out is not None:
-        out[...] = qc
-        return out
-    return qc
-
-
-# ----------------------------------------------------------------------------------------------
 # Differential IK: one step per control period, the law of the env's Cartesian ("ee") control
 # ----------------------------------------------------------------------------------------------
-# Differential IK weights: the arm's joints cost 5x the gantry's, so horizontal motion goes to the
-# gantry; orientation error [rad] counts like 0.1 m of position error.
-_JOINT_WEIGHT = np.array([1.0, 1.0, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2])  # (8,) inverse weights
-_ROT_GAIN = 0.1  # [m/rad]
-_DAMPING = 1e-4  # lambda^2 of the damped least squares
-_POSTURE_GAIN = 0.1  # share of the arm's distance to home removed per step, in the null space
 _ARM = slice(2, 8)
+_ROW_SCALE = np.array([1.0, 1.0, 1.0, dls.ROT_WEIGHT, dls.ROT_WEIGHT, dls.ROT_WEIGHT])[:, None]  # (6, 1)
 
 
 def differential_ik_step(
@@ -1014,21 +913,14 @@ def differential_ik_step(
     e = np.empty(6)
     np.subtract(p_des, T[:3, 3], out=e[:3])
     e[3:] = rotation_error_vector(T[:3, :3], R_des)
-    e[3:] *= _ROT_GAIN
+    e[3:] *= dls.ROT_WEIGHT
     Jw = J * _ROW_SCALE  # (6, 8) rotation rows scaled like the error
-    w = _JOINT_WEIGHT
+    w = dls.CONTROL_JOINT_WEIGHT_INV
     dq0 = np.zeros(8)
     np.subtract(q_posture[_ARM], q[_ARM], out=dq0[_ARM])
-    dq0[_ARM] *= _POSTURE_GAIN
+    dq0[_ARM] *= dls.CONTROL_POSTURE_GAIN
     for _ in range(2):
-        JW = Jw * w  # (6, 8) = J W^-1
-        A = JW @ Jw.T
-        A.flat[::7] += _DAMPING
-        y = e - Jw @ dq0
-        mujoco.mju_cholFactor(A, 0.0)  # A is symmetric positive definite (damped)
-        mujoco.mju_cholSolve(y, A, y.copy())
-        dq = JW.T @ y
-        dq += dq0
+        dq = dls.dls_step(Jw, e, w, dls.CONTROL_DAMPING, dq0)
         low = q <= q_low + 1e-9
         high = q >= q_high - 1e-9
         if not (low.any() or high.any()):
@@ -1039,6 +931,3 @@ def differential_ik_step(
         w = w * ~pushing_out
         dq0[pushing_out] = 0.0
     return dq
-
-
-_ROW_SCALE = np.array([1.0, 1.0, 1.0, _ROT_GAIN, _ROT_GAIN, _ROT_GAIN])[:, None]  # (6, 1)

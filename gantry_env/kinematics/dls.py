@@ -1,0 +1,90 @@
+"""The weighted damped-least-squares (DLS) law of every Jacobian step, and its constants.
+
+One law, used by the iterative solvers (:func:`gantry_env.kinematics.ik.arm_ik`, ``gantry_ik``: many
+steps until the error is below tolerance) and by the per-step differential IK of the envs' Cartesian
+control (:func:`gantry_env.kinematics.ik.differential_ik_step`: one step per control period):
+
+    dq = W^-1 J^T (J W^-1 J^T + lambda^2 I)^-1 (e - J dq0) + dq0
+
+``J`` (m, n) are the task rows of the Jacobian (m = 3 for a position, 6 for a pose, orientation rows
+scaled by :data:`ROT_WEIGHT`), ``e`` (m,) the task error in the same units, ``W^-1`` (n,) the inverse
+joint weights (a large entry makes a joint cheap, 0 freezes it), ``lambda^2`` the damping and ``dq0``
+(n,) a posture step: the law is ``min |dq - dq0|_W`` subject to ``J dq ~ e``, so ``dq0`` acts only in
+the null space of the task (``dq = J# e + (I - J# J) dq0``).
+
+The parameters of each user are named here, once. They differ on purpose:
+
+- the controller (``CONTROL_*``) takes one step per control period with a constant damping: its
+  steps stay smooth near singularities, and its errors are small (the target moves a little each
+  step). Its numbers set the envs' behaviour and every scripted-controller result: they stay as they are;
+- the solvers (``SOLVER_*``) use Levenberg-Marquardt damping ``lambda^2 = SOLVER_DAMPING + |e|^2``
+  (large far from the goal, tiny near it) so that they converge to 1e-9 .. 1e-6 in few iterations.
+  The controller's numbers make them worse (measured on seeded random in-range targets, tolerance
+  1e-6): its 1e-4 as base damping lowers pure DLS from home (``arm_ik(init="q0")``) from 79.7 % to
+  74.4 % of 2000 arm poses (18 -> 30 iterations) and ``gantry_ik``'s DLS fallbacks alone from 91 % to
+  7 % of 300 poses; its 5:1 joint weights in ``gantry_ik(mode="local")`` cost 22 % more iterations
+  than the solvers' 20:1 for the same successes.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+__all__ = [
+    "CONTROL_DAMPING",
+    "CONTROL_JOINT_WEIGHT_INV",
+    "CONTROL_POSTURE_GAIN",
+    "ROT_WEIGHT",
+    "SOLVER_DAMPING",
+    "SOLVER_LOCAL_JOINT_WEIGHT_INV",
+    "SOLVER_MAX_DQ",
+    "dls_step",
+]
+
+# Both users: orientation rows of the task (Jacobian and error) are scaled by this, so that 1 rad of
+# orientation error counts like 0.1 m of position error.
+ROT_WEIGHT = 0.1  # [m/rad]
+
+# The controller (differential_ik_step): the arm's joints cost 5x the gantry's (inverse weights 1 and
+# 0.2), so horizontal motion goes to the gantry; constant damping; each step removes this share of the
+# arm's distance to the posture (home), in the null space of the task.
+CONTROL_JOINT_WEIGHT_INV = np.array([1.0, 1.0, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2])  # (8,) [-]
+CONTROL_JOINT_WEIGHT_INV.setflags(write=False)
+CONTROL_DAMPING = 1e-4  # lambda^2 [m^2] (task units)
+CONTROL_POSTURE_GAIN = 0.1  # [-] per step
+
+# The solvers (arm_ik, gantry_ik): base damping of the Levenberg-Marquardt rule, largest joint step of
+# one iteration (|dq|_inf, the whole step is scaled down); all joints weigh 1, except in gantry_ik's
+# mode="local", where the gantry axes are 20x cheaper so that they carry the long moves.
+SOLVER_DAMPING = 1e-6  # lambda0^2 [m^2]; lambda^2 = SOLVER_DAMPING + |e|^2
+SOLVER_MAX_DQ = 0.4  # [rad] or [m]
+SOLVER_LOCAL_JOINT_WEIGHT_INV = np.array([20.0, 20.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0])  # (8,) [-]
+SOLVER_LOCAL_JOINT_WEIGHT_INV.setflags(write=False)
+
+
+def dls_step(
+    J: FloatArray,  # (m, n) task rows of the Jacobian, orientation rows scaled by ROT_WEIGHT
+    e: FloatArray,  # (m,) task error [m] (orientation entries scaled by ROT_WEIGHT)
+    w_inv: FloatArray,  # (n,) inverse joint weights [-]; 0 freezes a joint (it then moves by dq0 alone)
+    damping: float,  # lambda^2 [m^2], > 0
+    dq0: FloatArray | None = None,  # (n,) posture step [m, rad], projected into the task's null space
+) -> FloatArray:
+    """The weighted DLS step dq (n,) = W^-1 J^T (J W^-1 J^T + damping I)^-1 (e - J dq0) + dq0.
+
+    Allocation-light (a few small temporaries, MuJoCo's Cholesky on the m x m system): the controller
+    runs it every control step.
+    """
+    JW = J * w_inv  # (m, n) = J W^-1
+    A = JW @ J.T  # (m, m), symmetric positive definite once damped
+    A.flat[:: A.shape[0] + 1] += damping
+    y = e - J @ dq0 if dq0 is not None else np.array(e, dtype=np.float64)  # (m,)
+    mujoco.mju_cholFactor(A, 0.0)
+    mujoco.mju_cholSolve(y, A, y.copy())
+    dq = JW.T @ y  # (n,)
+    if dq0 is not None:
+        dq += dq0
+    return dq
