@@ -15,19 +15,25 @@ from collections.abc import MutableMapping
 HEADLESS_BACKEND = "egl"
 
 
-def select_gl_backend(environ: MutableMapping[str, str] | None = None, platform: str | None = None) -> str | None:
+def select_gl_backend(
+    environ: MutableMapping[str, str] | None = None,
+    platform: str | None = None,
+    mujoco_imported: bool | None = None,
+) -> str | None:
     """Set ``MUJOCO_GL=egl`` (and ``PYOPENGL_PLATFORM``) where that is the only sensible choice.
 
-    Returns the backend set, or None when the choice was left alone.
+    Returns the backend set, or None when the choice was left alone. The arguments default to this
+    process (``os.environ``, ``sys.platform``, whether mujoco is in ``sys.modules``).
     """
     env = os.environ if environ is None else environ
     plat = sys.platform if platform is None else platform
+    imported = "mujoco" in sys.modules if mujoco_imported is None else mujoco_imported
     if (
         plat.startswith("linux")
         and "MUJOCO_GL" not in env
         and not env.get("DISPLAY")
         and not env.get("WAYLAND_DISPLAY")
-        and "mujoco" not in sys.modules
+        and not imported
     ):
         env["MUJOCO_GL"] = HEADLESS_BACKEND
         env.setdefault("PYOPENGL_PLATFORM", HEADLESS_BACKEND)

@@ -2,7 +2,7 @@
 
 Checkers (gymnasium's and SB3's, no warning), determinism, reset options, rewards (batched as HER
 needs them), bad input, rendering, pickling and vectorisation, the scripted policies, an SB3 HER
-smoke run. Rendering is headless (``MUJOCO_GL=egl``, set in conftest.py); no test ever asks for the
+smoke run. Rendering is headless (``import gantry_env`` selects EGL without a display); no test ever asks for the
 "human" render mode: a window aborts the process on a machine without a display.
 """
 
