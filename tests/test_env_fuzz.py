@@ -21,10 +21,10 @@ import numpy as np
 import pytest
 
 import gantry_env
+from gantry_env.envs.robot import CONTROL_TYPES
 from gantry_env.envs.tasks import pick_and_place
 from gantry_env.model import constants as C
 
-CONTROL_TYPES = ("ee", "joints")
 CASES = [(env_id, ct) for env_id in gantry_env.ENV_IDS for ct in CONTROL_TYPES]
 CASE_IDS = [f"{env_id}-{ct}" for env_id, ct in CASES]
 

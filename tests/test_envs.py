@@ -21,11 +21,11 @@ import pytest
 
 import gantry_env
 from gantry_env.envs import GantryEnv
+from gantry_env.envs.robot import CONTROL_TYPES
 from gantry_env.envs.tasks import pick_and_place, reach
 from gantry_env.model import constants as C
 from gantry_env.policies import make_scripted_policy
 
-CONTROL_TYPES = ("ee", "joints")
 CASES = [(env_id, ct) for env_id in gantry_env.ENV_IDS for ct in CONTROL_TYPES]
 CASE_IDS = [f"{env_id}-{ct}" for env_id, ct in CASES]
 SPARSE_IDS = [i for i in gantry_env.ENV_IDS if gantry_env.registration.ENV_SPECS[i][0]["reward_type"] == "sparse"]

@@ -26,7 +26,7 @@ def line() -> V.LineResult:
 
 def test_circle_geometry_is_the_reports() -> None:
     centre, radius, p_start = V.circle_geometry()
-    assert p_start * 1e3 == pytest.approx([203.28, 11.5, 126.76], abs=0.01)  # SPEC.md
+    assert p_start * 1e3 == pytest.approx([203.28, 11.5, 126.76], abs=0.01)  # the report (docs/robot.md)
     assert centre * 1e3 == pytest.approx([0.0, 11.5, 126.76], abs=0.01)
     assert radius * 1e3 == pytest.approx(203.28, abs=0.01)
 

@@ -1,7 +1,7 @@
 """The one place for the gantry's numbers and names.
 
 Units: metres [m], radians [rad], kilograms [kg], seconds [s], newtons [N], newton-metres [N m].
-Sources: ``shared/SPEC.md`` (restating the ENPM662 "Gantry Robot" report, 7:1 scale model).
+Source: the ENPM662 "Gantry Robot" project report (7:1 scale model), its numbers restated in ``docs/robot.md``.
 The MJCF in ``assets/`` is written from these numbers; ``tests/test_model.py`` proves the two agree
 (body placement, joint ranges, masses, actuator limits), and ``tests/test_kinematics.py`` proves the
 analytic kinematics equal MuJoCo's at random configurations.

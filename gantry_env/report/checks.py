@@ -1,13 +1,13 @@
 """The report's forward-kinematics checks, as data, and a table comparing them with :mod:`kinematics`.
 
 Source: the report's "Forward kinematics validation" (five checks) and its inverse-kinematics start
-pose, restated in ``shared/SPEC.md`` ("The report's own checks"). Positions are those of frame 6's
+pose, restated in ``docs/robot.md`` (the report's FK checks). Positions are those of frame 6's
 origin (the wrist centre) in DH frame 0, in millimetres, as the report's *geometric* checks give
 them (a2 = 102.52 mm, which holds). The report's printed program outputs used a2 = 102.5 mm and so
 read 0.02 mm lower in places (270.99, 244.99, 128.5, 203.255, 126.75); they are kept here too, as
 ``printed_mm``, to show the difference.
 
-Rotations: the report printed T06 for every check. SPEC names two of them (checks 1 and 4); the
+Rotations: the report printed T06 for every check. the report states two of them in its text (checks 1 and 4); the
 printed rotations of checks 2 and 3 are recorded too. The matrix printed for check 5 is a copy of
 check 4's (its translation column reads (0, 11.5, 270.99), not the position the report gives next to
 it); its rotation happens to be the right one for theta1 = 90 deg as well, but it is not used.
@@ -94,7 +94,7 @@ REPORT_FK_CHECKS: tuple[FKCheck, ...] = (
 FIVE_CHECKS: tuple[FKCheck, ...] = REPORT_FK_CHECKS[:5]
 IK_START_POSE: FKCheck = REPORT_FK_CHECKS[5]
 
-#: The two rotations SPEC.md names: R06 at the zero pose and with theta'_4 = 90 deg.
+#: The two rotations the report states: R06 at the zero pose and with theta'_4 = 90 deg.
 SPEC_ROTATIONS: dict[str, tuple[tuple[float, ...], ...]] = {
     c.name: c.rotation for c in (REPORT_FK_CHECKS[0], REPORT_FK_CHECKS[3]) if c.rotation is not None
 }

@@ -4,7 +4,7 @@
 ``circle_2d.png`` / ``circle_3d.png`` (like the report's figures 8 and 9), ``circle_deviation.png``,
 ``line.png`` and ``validation.json`` to DIR (each written atomically).
 
-The circle (the report's section 7, SPEC.md "The report's inverse kinematics")
+The circle (the report's section 7, its inverse kinematics; see docs/robot.md)
 ------------------------------------------------------------------------------
 Frame 6's origin (the wrist centre) in frame 0 draws a circle centred on (0, 11.5 mm) in the plane
 z = z_start, where the start point is ``arm_fk(0, pi/2, -pi/4, pi/4, 0, 0)`` (203.28, 11.5, 126.76) mm
