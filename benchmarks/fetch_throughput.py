@@ -6,10 +6,11 @@ Runs in its own venv (gymnasium-robotics 1.4 breaks on mujoco 4 and on mujoco 3.
     .venv-fetch/bin/python benchmarks/fetch_throughput.py            # a line of text
     .venv-fetch/bin/python benchmarks/fetch_throughput.py --json     # one JSON object (throughput.py)
 
-Imports nothing of gantry_env. The method is the one of ``benchmarks/throughput.py``: random actions
-(drawn once, fixed seed) through ``gymnasium.make`` (wrappers included, resets at truncation), then
-the physics limit: the same recorded states replayed with ``mujoco.mj_step(model, data, n_substeps)``
-only, timed per call (so the limit sees the same contacts as the env did).
+Imports nothing of gantry_env. The method is ``benchmarks/throughput.py``'s, from the same harness
+(``benchmarks/replay.py``): random actions (drawn once, fixed seed) through ``gymnasium.make``
+(wrappers included, resets at truncation), then the physics limit: the same recorded states, with the
+ctrl and mocap targets each step set, replayed with ``mujoco.mj_step(model, data, n_substeps)`` only,
+timed per call (so the limit sees the same contacts as the env did).
 """
 
 from __future__ import annotations
@@ -21,6 +22,11 @@ import time
 from typing import Any
 
 import numpy as np
+
+if __package__:  # python -m benchmarks.fetch_throughput
+    from benchmarks import replay as replay_harness
+else:  # python benchmarks/fetch_throughput.py: this folder is sys.path[0]
+    import replay as replay_harness  # type: ignore[no-redef]
 
 ENV_ID = "FetchPickAndPlace-v4"
 
@@ -35,55 +41,22 @@ def measure(
     gymnasium.register_envs(gymnasium_robotics)
     env = gymnasium.make(env_id)
     u = env.unwrapped
-    model, data = u.model, u.data
     n_substeps = int(u.n_substeps)
-    rng = np.random.default_rng(seed)
-    space = env.action_space
-    actions = rng.uniform(space.low, space.high, size=(warmup + steps, *space.shape)).astype(space.dtype)
-    kind = mujoco.mjtState.mjSTATE_INTEGRATION
-    state_size = mujoco.mj_stateSize(model, kind)
 
-    def run_env(record: bool) -> tuple[float, list[np.ndarray], list[np.ndarray]]:
-        env.reset(seed=seed)
-        pre, ctrl = [], []
-        prev = np.empty(state_size)
-        for a in actions[:warmup]:
-            _, _, te, tr, _ = env.step(a)
-            if te or tr:
-                env.reset()
-        mujoco.mj_getState(model, data, prev, kind)
-        t0 = time.perf_counter()
-        for a in actions[warmup:]:
-            _, _, te, tr, _ = env.step(a)
-            if record:
-                pre.append(prev.copy())
-                ctrl.append((data.ctrl.copy(), data.mocap_pos.copy(), data.mocap_quat.copy()))
-            if te or tr:
-                env.reset()
-            if record:
-                mujoco.mj_getState(model, data, prev, kind)
-        return time.perf_counter() - t0, pre, ctrl
+    def record(data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return data.ctrl.copy(), data.mocap_pos.copy(), data.mocap_quat.copy()
 
-    _, pre_states, ctrls = run_env(record=True)
+    def replay(model: mujoco.MjModel, data: mujoco.MjData, r: tuple[np.ndarray, np.ndarray, np.ndarray]) -> float:
+        data.ctrl[:] = r[0]  # what the env's step set before its mj_step
+        data.mocap_pos[:] = r[1]
+        data.mocap_quat[:] = r[2]
+        t = time.perf_counter()
+        mujoco.mj_step(model, data, nstep=n_substeps)
+        return time.perf_counter() - t
 
-    def run_physics() -> float:
-        total = 0.0
-        for s, (c, mp, mq) in zip(pre_states, ctrls, strict=True):
-            mujoco.mj_setState(model, data, s, kind)
-            data.ctrl[:] = c  # what the env's step set before its mj_step
-            data.mocap_pos[:] = mp
-            data.mocap_quat[:] = mq
-            t = time.perf_counter()
-            mujoco.mj_step(model, data, nstep=n_substeps)
-            total += time.perf_counter() - t
-        return total
-
-    env_times, phys_times = [], []
-    for _ in range(repeats):  # interleaved, best of: the machine is shared
-        env_times.append(run_env(record=False)[0])
-        phys_times.append(run_physics())
-    env_rate = steps / min(env_times)
-    phys_rate = steps / min(phys_times)
+    actions = replay_harness.draw_actions(env.action_space, warmup + steps, seed)
+    rates = replay_harness.measure_replay(env, actions, warmup, repeats, seed, record, replay)
+    timestep = float(u.model.opt.timestep)
     env.close()
     return {
         "env_id": env_id,
@@ -92,15 +65,8 @@ def measure(
         "repeats": repeats,
         "seed": seed,
         "n_substeps": n_substeps,
-        "timestep": float(model.opt.timestep),
-        "steps_per_s": env_rate,
-        "steps_per_s_all": [steps / t for t in env_times],
-        "physics_limit_steps_per_s": phys_rate,
-        "physics_limit_all": [steps / t for t in phys_times],
-        "python_overhead": 1.0 - env_rate / phys_rate,
-        "python_overhead_paired_median": float(
-            np.median([1.0 - p / e for e, p in zip(env_times, phys_times, strict=True)])
-        ),
+        "timestep": timestep,
+        **rates,
         "versions": {
             "python": platform.python_version(),
             "mujoco": mujoco.__version__,

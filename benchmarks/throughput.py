@@ -4,7 +4,8 @@
     .venv/bin/python -m benchmarks.throughput --quick        # fewer steps
     .venv/bin/python -m benchmarks.throughput --profile GantryPickAndPlace-v0 --control-type ee
 
-Method, per env id and control type (one process, one core):
+Method, per env id and control type (one process, one core; the harness is ``benchmarks/replay.py``,
+shared with ``fetch_throughput.py``):
 
 - env rate: ``gymnasium.make(id, control_type=...)`` (the registered wrappers included), random
   actions drawn once from a fixed seed, ``--warmup`` steps, then ``--steps`` timed steps, resetting at
@@ -43,6 +44,7 @@ import mujoco
 import numpy as np
 
 import gantry_env
+from benchmarks.replay import draw_actions, measure_replay
 from gantry_env.fileio import write_json_atomic
 
 CONTROL_TYPES = ("ee", "joints")
@@ -54,88 +56,46 @@ OVERHEAD_GOAL = 0.15  # for ee control
 FETCH_RATIO_GOAL = 3.0
 
 
-def _actions(space: gymnasium.spaces.Box, n: int, seed: int) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    return rng.uniform(space.low, space.high, size=(n, *space.shape)).astype(space.dtype)
-
-
 def measure_env(env_id: str, control_type: str, steps: int, warmup: int, repeats: int, seed: int) -> dict[str, Any]:
     env = gymnasium.make(env_id, control_type=control_type)
     u = env.unwrapped
-    model, data, frame_skip = u.model, u.data, int(u.frame_skip)
-    actions = _actions(env.action_space, warmup + steps, seed)
-    kind = mujoco.mjtState.mjSTATE_INTEGRATION
-    prev = np.empty(mujoco.mj_stateSize(model, kind))
-
-    def run_env(record: bool) -> tuple[float, list[np.ndarray], list[np.ndarray]]:
-        env.reset(seed=seed)
-        pre: list[np.ndarray] = []
-        ctrl: list[np.ndarray] = []
-        for a in actions[:warmup]:
-            _, _, te, tr, _ = env.step(a)
-            if te or tr:
-                env.reset()
-        mujoco.mj_getState(model, data, prev, kind)
-        t0 = time.perf_counter()
-        for a in actions[warmup:]:
-            _, _, te, tr, _ = env.step(a)
-            if record:
-                pre.append(prev.copy())
-                ctrl.append(data.ctrl.copy())
-            if te or tr:
-                env.reset()
-            if record:
-                mujoco.mj_getState(model, data, prev, kind)
-        return time.perf_counter() - t0, pre, ctrl
-
-    _, pre_states, ctrls = run_env(record=True)
-
+    frame_skip = int(u.frame_skip)
     # The env ramps the new servo targets in over the control period (``chunks`` equal parts, one
     # mj_step call each): the replay does the same, timing only the mj_step calls.
     chunks = int(getattr(u, "_ramp_chunks", 1))
     sub = frame_skip // chunks
 
-    def run_physics() -> float:
+    def record(data: mujoco.MjData) -> np.ndarray:
+        return data.ctrl.copy()  # (nu,) the targets the step's action set
+
+    def replay(model: mujoco.MjModel, data: mujoco.MjData, c: np.ndarray) -> float:
         total = 0.0
-        for s, c in zip(pre_states, ctrls, strict=True):
-            mujoco.mj_setState(model, data, s, kind)  # includes the ctrl before the step
-            u_old = data.ctrl.copy()
-            du = (c - u_old) / chunks  # c: the targets the step's action set
-            for k in range(1, chunks + 1):
-                np.add(u_old, du * k, out=data.ctrl)
-                t = time.perf_counter()
-                mujoco.mj_step(model, data, nstep=sub)
-                total += time.perf_counter() - t
+        u_old = data.ctrl.copy()
+        du = (c - u_old) / chunks
+        for k in range(1, chunks + 1):
+            np.add(u_old, du * k, out=data.ctrl)
+            t = time.perf_counter()
+            mujoco.mj_step(model, data, nstep=sub)
+            total += time.perf_counter() - t
         return total
 
-    env_times, phys_times = [], []
-    for _ in range(repeats):
-        env_times.append(run_env(record=False)[0])
-        phys_times.append(run_physics())
+    actions = draw_actions(env.action_space, warmup + steps, seed)
+    r = measure_replay(env, actions, warmup, repeats, seed, record, replay)
     env.close()
-    env_rate, phys_rate = steps / min(env_times), steps / min(phys_times)
     return {
         "env_id": env_id,
         "control_type": control_type,
         "frame_skip": frame_skip,
         "ramp_chunks": chunks,
-        "steps_per_s": env_rate,
-        "steps_per_s_all": [steps / t for t in env_times],
-        "physics_limit_steps_per_s": phys_rate,
-        "physics_limit_all": [steps / t for t in phys_times],
-        "python_overhead": 1.0 - env_rate / phys_rate,
-        # the same from each interleaved (env, physics) pair, median: robust to a disturbed pass
-        "python_overhead_paired_median": float(
-            np.median([1.0 - p / e for e, p in zip(env_times, phys_times, strict=True)])
-        ),
-        "us_per_step_python": 1e6 * (1.0 / env_rate - 1.0 / phys_rate),
+        **r,
+        "us_per_step_python": 1e6 * (1.0 / r["steps_per_s"] - 1.0 / r["physics_limit_steps_per_s"]),
     }
 
 
 def measure_vec(env_id: str, control_type: str, num_envs: int, steps: int, warmup: int, seed: int) -> dict[str, Any]:
     venv = gymnasium.make_vec(env_id, num_envs=num_envs, vectorization_mode="async", control_type=control_type)
     try:
-        actions = _actions(venv.single_action_space, (warmup + steps) * num_envs, seed).reshape(
+        actions = draw_actions(venv.single_action_space, (warmup + steps) * num_envs, seed).reshape(
             warmup + steps, num_envs, -1
         )
         venv.reset(seed=seed)
@@ -172,7 +132,7 @@ def measure_fetch(steps: int, warmup: int, repeats: int, seed: int) -> dict[str,
 
 def profile(env_id: str, control_type: str, steps: int, seed: int, top: int = 30) -> None:
     env = gymnasium.make(env_id, control_type=control_type)
-    actions = _actions(env.action_space, steps, seed)
+    actions = draw_actions(env.action_space, steps, seed)
     env.reset(seed=seed)
     prof = cProfile.Profile()
     prof.enable()
