@@ -33,6 +33,12 @@ class Printed(NamedTuple):
         """
         return abs(measured - self.value) <= self.half_unit * (1.0 + slack)
 
+    def check(self, measured: float, what: str) -> None:
+        """Assert :meth:`holds`, saying what was measured and what README prints."""
+        assert self.holds(measured), (
+            f"{what}: measured {measured:.6g}, README prints {self.value:.6g} (+-{self.half_unit:.2g})"
+        )
+
 
 @cache
 def _lines() -> tuple[str, ...]:
