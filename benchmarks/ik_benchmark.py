@@ -6,8 +6,8 @@ Targets are ``fk(q)`` of joint vectors drawn uniformly within the joint ranges (
 target is reachable. Each is solved from home; a solve counts as a success only if the solver says
 ``converged`` *and* the errors recomputed here with the forward kinematics are within 1e-6 m and
 1e-6 rad with ``q`` inside the ranges. Times are wall-clock per call (``time.perf_counter``), one
-core, on whatever else the machine is running: they are noisy, the numbers are what was measured.
-Results go to ``benchmarks/results/ik.json`` (written atomically).
+core: they are noisy, the numbers are what was measured. The printed table is headed by the machine
+and the command; results go to ``benchmarks/results/ik.json`` (written atomically).
 
 Rows:
 - ``gantry_ik`` pose / position: the 8-DOF solver (closed-form search + DLS polish + fallbacks).
@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.machine import table_header
 from gantry_env import kinematics as K
 from gantry_env.fileio import write_json_atomic as _write_json_atomic
 from gantry_env.kinematics import ik
@@ -110,6 +111,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     rows: dict[str, dict[str, float | int]] = {}
     t_start = time.time()
+    print(table_header("benchmarks.ik_benchmark", argv))
     print(f"IK benchmark: {args.n} random reachable targets (seed {args.seed}), from home, tol {TOL:g} m/rad")
     rows["gantry_ik pose"] = _run(lambda t: ik.gantry_ik(t), T8, K.fk, lo8, hi8)
     rows["gantry_ik position"] = _run(lambda t: ik.gantry_ik(t), T8[:, :3, 3].copy(), K.fk, lo8, hi8)

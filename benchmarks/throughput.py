@@ -16,12 +16,13 @@ shared with ``fetch_throughput.py``):
   timed. Same contacts, same warm starts: the rate the env would reach with zero Python cost;
 - Python overhead = 1 - env rate / physics limit;
 - env and physics passes are interleaved ``--repeats`` times and the best of each is kept (the
-  machine is shared: the best is the least disturbed).
+  least disturbed pass).
 
 Then ``gymnasium.make_vec(..., vectorization_mode="async")`` with 1 and 2 workers (total env steps/s),
 and, if ``.venv-fetch`` exists (``benchmarks/setup_fetch_venv.sh``), gymnasium-robotics'
 FetchPickAndPlace-v4 measured the same way by ``benchmarks/fetch_throughput.py`` in that venv, in the
-same run. Prints a Markdown table; writes ``benchmarks/results/throughput.json`` atomically.
+same run. Prints a Markdown table under a line naming the machine and the command; writes
+``benchmarks/results/throughput.json`` atomically.
 """
 
 from __future__ import annotations
@@ -34,7 +35,6 @@ import os
 import platform
 import pstats
 import subprocess
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -44,6 +44,7 @@ import mujoco
 import numpy as np
 
 import gantry_env
+from benchmarks.machine import command_line, machine_label
 from benchmarks.replay import draw_actions, measure_replay
 from gantry_env.fileio import write_json_atomic
 
@@ -149,6 +150,8 @@ def profile(env_id: str, control_type: str, steps: int, seed: int, top: int = 30
 def markdown(result: dict[str, Any]) -> str:
     fetch = result.get("fetch")
     lines = [
+        f"{result['machine']['label']}, `{result['command']}`",
+        "",
         "| env | control | steps/s | physics limit [steps/s] | Python overhead (paired median) | vs Fetch |",
         "|---|---|---:|---:|---:|---:|",
     ]
@@ -219,15 +222,16 @@ def main(argv: list[str] | None = None) -> int:
             f"{fetch['physics_limit_steps_per_s']:8,.0f}  overhead {100 * fetch['python_overhead']:4.0f} %"
         )
     result: dict[str, Any] = {
-        "command": " ".join([Path(sys.executable).name, "-m", "benchmarks.throughput", *(argv or sys.argv[1:])]),
+        "command": command_line("benchmarks.throughput", argv),
         "date": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
         "duration_s": None,
         "machine": {
+            "label": machine_label(),
             "platform": platform.platform(),
             "processor": platform.processor(),
             "cpu_count": os.cpu_count(),
             "load_average_at_end": None,
-            "note": "shared machine (2 cores, several workers): best of the repeats is kept",
+            "note": f"best of {args.repeats} interleaved passes kept",
         },
         "versions": {
             "python": platform.python_version(),
