@@ -13,6 +13,7 @@ import pytest
 from readme_tables import index_range, obs_index, printed_number, printed_numbers, readme_table
 
 import gantry_env
+from gantry_env.envs.robot import CONTROL_TYPES
 from gantry_env.kinematics import fk, jacobian
 
 # docs/robot.md, "What the report left open": home = gantry centred, theta = (0, 0.9, 0.1, pi/2, -1.0, 0) rad.
@@ -76,7 +77,11 @@ def test_episode_limit_and_reward_type(env_id: str) -> None:
 # ----------------------------------------------------------------------------------------------
 # Action space
 # ----------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("control_type", ["ee", "joints"])
+def test_action_table_lists_every_control_type() -> None:
+    assert {r["control_type"] for r in _action_rows()} == set(CONTROL_TYPES)
+
+
+@pytest.mark.parametrize("control_type", CONTROL_TYPES)
 def test_action_shape(control_type: str) -> None:
     rows = [r for r in _action_rows() if r["control_type"] == control_type]
     assert rows, f"README's action table has no {control_type!r} rows"

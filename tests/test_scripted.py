@@ -16,9 +16,9 @@ from readme_tables import obs_index
 
 import gantry_env
 from gantry_env.envs import OBS_SLICES
+from gantry_env.envs.robot import CONTROL_TYPES
 from gantry_env.policies import ScriptedPickAndPlace, ScriptedReach, make_scripted_policy
 
-CONTROL_TYPES = ("ee", "joints")
 SEEDS = range(6)  # per id and control type in the default suite
 SLOW_EPISODES = 1000
 SLOW_MIN_SUCCESS = 0.995
