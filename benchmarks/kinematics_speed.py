@@ -11,8 +11,8 @@ Measures, per configuration:
 - single: one call ``fk_and_jacobian(q)`` with q of shape (8,), and one MuJoCo loop iteration;
 - the 4x4-matrix reference implementation (kinematics._reference_fk_and_jacobian), for comparison.
 
-Each timing is repeated; the table gives the best and the median of the repeats (the machine is
-shared: best-of is the least noisy estimate of the cost, the median shows the noise). Targets: batch
+Each timing is repeated; the table gives the best and the median of the repeats (best-of is the
+least noisy estimate of the cost, the median shows the noise). Targets: batch
 at least 3x faster per configuration than the MuJoCo loop; a single call at most 20 us. Results go to
 ``benchmarks/results/kinematics_speed.json`` (written atomically).
 """
@@ -30,6 +30,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from benchmarks.machine import table_header
 from gantry_env.fileio import write_json_atomic
 from gantry_env.kinematics import forward as K
 from gantry_env.model.assets import assets_dir
@@ -177,6 +178,7 @@ def main(argv: list[str] | None = None) -> dict:
     if args.n < 1 or args.repeats < 1:
         ap.error("--n and --repeats must be >= 1")
     res = run(args.n, args.repeats)
+    print(table_header("benchmarks.kinematics_speed", argv))
     print(table(res))
     write_json_atomic(args.out, res)
     print(args.out)
