@@ -308,16 +308,24 @@ def test_zero_pose_is_the_reports(load_model) -> None:
     column_top = d.body("base_column").xpos[2]  # the arm's root hangs from it
     z_base = d.site(C.SITE_ARM_BASE).xpos[2]
     z_wrist, z_tcp = d.site(C.SITE_WRIST).xpos[2], d.site(C.SITE_TCP).xpos[2]
-    assert crab_underside == pytest.approx(CHOSEN_CRAB_UNDERSIDE, abs=GEOMETRY_TOL)
-    assert column_top == pytest.approx(crab_underside, abs=1e-12)
-    assert crab_underside - z_tcp == pytest.approx(REPORT_ARM_LENGTH, abs=GEOMETRY_TOL)
-    assert crab_underside - z_base == pytest.approx(CHOSEN_COLUMN, abs=GEOMETRY_TOL)
-    assert z_base - z_wrist == pytest.approx(CHOSEN_DH_ZERO, abs=GEOMETRY_TOL)
-    assert z_wrist - z_tcp == pytest.approx(CHOSEN_TOOL, abs=GEOMETRY_TOL)
-    assert z_base == pytest.approx(CHOSEN_ARM_BASE_HEIGHT, abs=GEOMETRY_TOL)
-    assert z_tcp == pytest.approx(CHOSEN_TCP_ZERO_HEIGHT, abs=GEOMETRY_TOL)
     pads_lowest = min(box_extent(m, d, pad)[0][2] for pad in ("finger_left_pad", "finger_right_pad"))
-    assert pads_lowest == pytest.approx(CHOSEN_PAD_ZERO_HEIGHT, abs=GEOMETRY_TOL)
+    measured_expected = {  # [m]
+        "crab underside -> tcp (the report's arm length)": (crab_underside - z_tcp, REPORT_ARM_LENGTH),
+        "crab underside -> DH frame 0 (base column)": (crab_underside - z_base, CHOSEN_COLUMN),
+        "DH frame 0 -> frame 6 (DH chain)": (z_base - z_wrist, CHOSEN_DH_ZERO),
+        "frame 6 -> tcp (gripper)": (z_wrist - z_tcp, CHOSEN_TOOL),
+        "crab underside above the floor": (crab_underside, CHOSEN_CRAB_UNDERSIDE),
+        "DH frame 0 above the floor": (z_base, CHOSEN_ARM_BASE_HEIGHT),
+        "tcp above the floor": (z_tcp, CHOSEN_TCP_ZERO_HEIGHT),
+        "pads above the floor": (pads_lowest, CHOSEN_PAD_ZERO_HEIGHT),
+        "base column top - crab underside": (column_top - crab_underside, 0.0),
+    }
+    wrong = [
+        f"{what}: {1e3 * got:.3f} mm, the report / README: {1e3 * want:.3f} mm"
+        for what, (got, want) in measured_expected.items()
+        if abs(got - want) > GEOMETRY_TOL
+    ]
+    assert not wrong, "zero pose:\n" + "\n".join(wrong)
     # Straight down: the tool axis points at the floor, and the wrist and tcp lie under frame 0,
     # d2 + d3 = 29 - 17.5 = 11.5 mm off joint 1's axis along y0 = world -y.
     np.testing.assert_allclose(d.site(C.SITE_TCP).xmat.reshape(3, 3)[:, 2], [0, 0, -1], atol=1e-12)
