@@ -640,8 +640,10 @@ def test_ramp_at_velocity_limit(load_model, k: int) -> None:
     r = ramp_response(m, k, feedforward=False)
     cell = servo_row(C.JOINTS[k])["ramp lag at v_max"]
     assert printed_number(cell, si_scale(cell)).holds(r["lag"]), f"{C.JOINTS[k]}: lag {r['lag']:.5f}, README {cell}"
-    expected_lag = v * mjcf.servo_lag_time()[k]
-    assert r["lag"] == pytest.approx(expected_lag, rel=0.1), C.JOINTS[k]
+    expected_lag = v * mjcf.servo_lag_time()[k]  # [m|rad] steady lag behind a continuous ramp
+    # ramp_response sets each physics step's target to the ramp's value at the step's end, one
+    # timestep ahead, so it measures v * (lag time - dt): 64 mm of girder_x's 67 mm (README's column).
+    assert r["lag"] == pytest.approx(v * (mjcf.servo_lag_time()[k] - m.opt.timestep), rel=2e-3), C.JOINTS[k]
     assert r["lag"] / v < 0.075, f"{C.JOINTS[k]}: lags {r['lag'] / v * 1e3:.0f} ms behind its target"
     assert r["peak_force"] < 0.9 * C.FORCE_LIMIT[k], f"{C.JOINTS[k]}: saturates on the ramp"
     assert r["overshoot"] < 0.01 and r["final_error"] < 0.002 * max(1.0, r["distance"])
