@@ -11,10 +11,14 @@ from pathlib import Path
 import pytest
 
 import gantry_env  # noqa: F401  (first: selects the GL backend before mujoco is imported)
+from gantry_env.envs.scene import scene_model
+from gantry_env.envs.tasks import TASKS
+from gantry_env.envs.tasks.pick_and_place import PickAndPlace
 from gantry_env.model import constants as C
 from gantry_env.model.assets import assets_dir as _assets_dir
 
-SCENES = (C.GANTRY_XML, C.SCENE_XML, C.PICK_AND_PLACE_XML)
+#: the generated MJCF files, and the pick-and-place task's scene (built as the env builds it)
+SCENES = (C.GANTRY_XML, C.SCENE_XML, PickAndPlace.name)
 
 
 @pytest.fixture(scope="session")
@@ -25,10 +29,13 @@ def assets_dir() -> Path:
 
 @pytest.fixture(scope="session")
 def load_model(assets_dir: Path):  # noqa: ANN201
-    """Factory: ``load_model(file_name)`` -> a fresh ``mujoco.MjModel`` of one of the assets."""
+    """Factory: ``load_model(name)`` -> a fresh ``mujoco.MjModel``: of an asset file, or of a task's scene
+    (``name`` a task name: ``scene.xml`` plus the task's objects, as the env compiles it)."""
     import mujoco
 
     def _load(name: str = C.SCENE_XML) -> mujoco.MjModel:
+        if name in TASKS:
+            return scene_model(name)
         return mujoco.MjModel.from_xml_path(str(assets_dir / name))
 
     return _load
@@ -36,5 +43,5 @@ def load_model(assets_dir: Path):  # noqa: ANN201
 
 @pytest.fixture(params=SCENES)
 def scene_name(request: pytest.FixtureRequest) -> str:
-    """Each of the three MJCF files in turn."""
+    """Each scene in turn: the robot alone, the robot's scene, the pick-and-place scene."""
     return request.param

@@ -30,11 +30,11 @@ BUTTON_HIGH = np.array([0.8, 0.5])
 BUTTON_HEIGHT = 0.01  # [m] half height of the button
 PRESS_HEIGHT = 0.06  # [m] the goal: the tcp this far above the floor over the button
 
-PRESS_OBS = ROBOT_OBS + ObsLayout([ObsField("button_pos", 3, -5.0, 5.0, "m", "button position")])
+PRESS_FIELDS = ObsLayout([ObsField("button_pos", 3, -5.0, 5.0, "m", "button position")])
 
 
 class ScriptedPress(ScriptedPolicy):
-    obs = PRESS_OBS
+    obs = ROBOT_OBS + PRESS_FIELDS  # the env hands the policy its own layout; this is v0's
 
     def plan(self, obs: dict[str, FloatArray]) -> tuple[FloatArray, float]:
         b = self.obs.get(obs["observation"], "button_pos")
@@ -44,7 +44,7 @@ class ScriptedPress(ScriptedPolicy):
 class PressButton(Task):
     name = "example_press_button"
     max_episode_steps = 80
-    obs = PRESS_OBS
+    obs_fields = PRESS_FIELDS  # the whole vector, self.obs, is the robot's fields then these
     reward_weights = {"distance": 1.0}
     option_keys = ("button",)
     scripted_policy = ScriptedPress

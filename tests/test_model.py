@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from readme_tables import printed_number, printed_numbers, readme_table
 
+from gantry_env.envs.tasks.pick_and_place import PickAndPlace
 from gantry_env.model import constants as C
 from gantry_env.model import mjcf
 
@@ -119,7 +120,6 @@ def test_committed_assets_equal_generated(assets_dir, name: str) -> None:
 def test_scene_includes_robot(assets_dir) -> None:
     """Menagerie layout: the scenes include the robot file instead of copying it."""
     assert f'<include file="{C.GANTRY_XML}"/>' in (assets_dir / C.SCENE_XML).read_text()
-    assert f'<include file="{C.SCENE_XML}"/>' in (assets_dir / C.PICK_AND_PLACE_XML).read_text()
     robot = (assets_dir / C.GANTRY_XML).read_text()
     assert '<compiler angle="radian" autolimits="true"/>' in robot
 
@@ -136,7 +136,7 @@ def test_every_element_has_a_unique_name(load_model, scene_name: str) -> None:
 
 
 def test_joint_and_actuator_names(load_model) -> None:
-    m = load_model(C.PICK_AND_PLACE_XML)
+    m = load_model(PickAndPlace.name)
     joints = [m.joint(i).name for i in range(m.njnt)]
     assert joints == [*C.JOINTS, *C.FINGER_JOINTS, C.JOINT_OBJECT]
     actuators = [m.actuator(i).name for i in range(m.nu)]
@@ -175,7 +175,7 @@ def test_masses(load_model) -> None:
     gantry = sum(m.body(b).mass[0] for b in ("frame", C.BODY_GIRDER, C.BODY_CRAB))
     assert gantry == pytest.approx(C.MASS_GANTRY)
     assert m.body_subtreemass[0] == pytest.approx(C.MASS_ARM + C.MASS_GANTRY)  # nothing else
-    m2 = load_model(C.PICK_AND_PLACE_XML)
+    m2 = load_model(PickAndPlace.name)
     assert m2.body(C.BODY_OBJECT).mass[0] == pytest.approx(C.OBJECT_MASS)
     assert np.allclose(m2.geom(C.BODY_OBJECT).size, C.OBJECT_HALF_SIZE)
 
@@ -233,7 +233,7 @@ def test_masses_are_the_reports(load_model) -> None:
         assert m.body(body).mass[0] == pytest.approx(mass, abs=1e-9), body
     assert sum(m.body(b).mass[0] for b in CHOSEN_GANTRY_SPLIT) == pytest.approx(REPORT_GANTRY_MASS, abs=1e-9)
     assert m.body_subtreemass[0] == pytest.approx(REPORT_ARM_MASS + REPORT_GANTRY_MASS, abs=1e-9)  # nothing else
-    m2 = load_model(C.PICK_AND_PLACE_XML)
+    m2 = load_model(PickAndPlace.name)
     assert m2.body(C.BODY_OBJECT).mass[0] == pytest.approx(CHOSEN_BOX_MASS, abs=1e-12)
     np.testing.assert_allclose(2 * m2.geom(C.BODY_OBJECT).size, CHOSEN_BOX_SIZE, atol=1e-12)
 
@@ -468,7 +468,7 @@ def test_home_keyframe_ctrl_matches_qpos(load_model) -> None:
     assert np.all(key.qpos[ax.qpos] >= C.Q_LOWER) and np.all(key.qpos[ax.qpos] <= C.Q_UPPER)
 
 
-@pytest.mark.parametrize("scene", [C.GANTRY_XML, C.PICK_AND_PLACE_XML])
+@pytest.mark.parametrize("scene", [C.GANTRY_XML, PickAndPlace.name])
 def test_home_is_still(load_model, scene: str) -> None:
     m = load_model(scene)
     d = mujoco.MjData(m)
@@ -722,7 +722,7 @@ def ik_tcp_path(m: mujoco.MjModel, q_arm0: np.ndarray, offsets: list[np.ndarray]
 
 @pytest.mark.parametrize("hold", [1, C.FRAME_SKIP], ids=["ramp", "staircase"])
 def test_gripper_picks_box_and_holds_it_at_full_gantry_speed(load_model, hold: int) -> None:
-    m = load_model(C.PICK_AND_PLACE_XML)
+    m = load_model(PickAndPlace.name)
     d = mujoco.MjData(m)
     ax = Axes(m)
     obj = m.body(C.BODY_OBJECT).id

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pytest
 
+import gantry_env
 from gantry_env.model import constants as C
 
 REPO = Path(__file__).resolve().parent.parent
@@ -33,14 +34,21 @@ import gantry_env
 from gantry_env.model import constants as C
 from gantry_env.model.assets import assets_dir
 d = assets_dir()
+heavy = [n for n in {list(HEAVY_MODULES)!r} if n in sys.modules]  # after `import gantry_env` alone
 loaded = {{}}
 for name in {list(MJCF_FILES)!r}:
     m = mujoco.MjModel.from_xml_path(str(d / name))
     data = mujoco.MjData(m)
     mujoco.mj_step(m, data)
     loaded[name] = [m.nq, m.nu]
+import gymnasium
+for env_id in gantry_env.ENV_IDS:  # every id's scene (the tasks add their objects to the installed scene)
+    env = gymnasium.make(env_id)
+    env.reset(seed=0)
+    env.step(env.action_space.sample())
+    loaded[env_id] = [env.unwrapped.model.nq, env.unwrapped.model.nu]
 print(json.dumps({{"package": gantry_env.__file__, "assets": str(d), "loaded": loaded,
-                  "heavy": [n for n in {list(HEAVY_MODULES)!r} if n in sys.modules]}}))
+                  "heavy": heavy}}))
 """
 
 
@@ -101,7 +109,7 @@ def test_installed_wheel_loads_its_own_model(wheel: Path, tmp_path: Path) -> Non
     root = target.resolve()
     assert Path(info["package"]).resolve().is_relative_to(root), info["package"]  # not the repo's copy
     assert Path(info["assets"]).resolve() == root / "gantry_env" / C.ASSETS_DIR_NAME
-    assert sorted(info["loaded"]) == sorted(MJCF_FILES)
+    assert sorted(info["loaded"]) == sorted([*MJCF_FILES, *gantry_env.ENV_IDS])
     assert info["loaded"][C.SCENE_XML][1] == len(C.ACTUATORS) + 1
     assert info["heavy"] == []
 

@@ -11,7 +11,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 
-from gantry_env.envs.robot import ACTION_SIZES, WORLD_BOUND, GantryRobot, check_control_type
+from gantry_env.envs.robot import ACTION_SIZES, WORLD_BOUND, GantryRobot, check_control_type, check_version
 from gantry_env.envs.scene import scene_spec
 from gantry_env.envs.sim import GantrySim
 from gantry_env.envs.tasks import Task, task_class
@@ -21,6 +21,8 @@ from gantry_env.model import constants as C
 from gantry_env.model.assets import assets_dir
 
 RENDER_MODES = ["human", "rgb_array", "depth_array"]
+#: version -> the scene file the task's objects are added to (v1: collisions like the real machine)
+SCENE_FILES = {0: C.SCENE_XML, 1: C.SCENE_XML}
 TARGET_RAMP_CHUNKS = 4  # servo targets move in 4 equal parts per control step (10 ms each)
 
 
@@ -95,15 +97,19 @@ class GantryEnv(MujocoEnv):
         frame_skip: int = C.FRAME_SKIP,
         max_geom: int = 1000,
         visual_options: dict[int, bool] | None = None,
+        version: int = 0,
         **task_kwargs: float,
     ) -> None:
         task_cls = task_class(task)
-        check_control_type(control_type)
+        self.version = check_version(version)
+        check_control_type(control_type, self.version)
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise GantryValueError(f"render_mode must be None or one of {RENDER_MODES}; got {render_mode!r}")
         if not (isinstance(frame_skip, int | np.integer) and frame_skip >= 1):
             raise GantryValueError(f"frame_skip must be a positive integer; got {frame_skip!r}")
-        self.task: Task = task_cls(reward_type=reward_type, distance_threshold=distance_threshold, **task_kwargs)
+        self.task: Task = task_cls(
+            reward_type=reward_type, distance_threshold=distance_threshold, version=self.version, **task_kwargs
+        )
         self.obs_layout = self.task.obs
         if camera_id is None and camera_name is None:
             camera_name = C.CAMERA_OVERVIEW
@@ -115,7 +121,7 @@ class GantryEnv(MujocoEnv):
         )
         MujocoEnv.__init__(
             self,
-            str(assets_dir() / C.SCENE_XML),  # the task adds its objects: _initialize_simulation
+            str(assets_dir() / SCENE_FILES[self.version]),  # the task adds its objects: _initialize_simulation
             frame_skip,
             observation_space=observation_space,
             render_mode=render_mode,
@@ -128,7 +134,7 @@ class GantryEnv(MujocoEnv):
             visual_options=visual_options,
         )
         self.sim = GantrySim(self.model, self.data)
-        self.robot = GantryRobot(self.sim, control_type)
+        self.robot = GantryRobot(self.sim, control_type, self.version)
         self.task.bind(self.sim)
         self.action_space = self.robot.action_space
         self.control_type = control_type
@@ -149,7 +155,7 @@ class GantryEnv(MujocoEnv):
 
     # MujocoEnv calls this from __init__, before the robot exists; the robot sets the real space.
     def _set_action_space(self) -> spaces.Box:
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(ACTION_SIZES["ee"],), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(ACTION_SIZES[0]["ee"],), dtype=np.float32)
         return self.action_space
 
     # Skips MujocoEnv's mj_rnePostConstraint after every step: nothing here reads cacc/cfrc.
@@ -236,19 +242,12 @@ class GantryEnv(MujocoEnv):
     # --- internals -----------------------------------------------------------------------------
     def _observe(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         sim = self.sim
-        L = self.obs_layout
         q = sim.q.copy()
         qd = sim.qd
         T, J = fk_and_jacobian(q)
         p_tcp = T[:3, 3].copy()
         o = np.empty(self._n_obs)
-        o[L["q"]] = q
-        o[L["qd"]] = qd
-        o[L["tcp_pos"]] = p_tcp
-        o[L["tcp_vel"]] = J[:3] @ qd
-        o[L["gripper_opening"]] = self.robot.gripper_opening()
-        o[L["q_ref"]] = sim.q_ref
-        o[L["gripper_ref"]] = sim.gripper_ref
+        self.robot.observe(o, q, qd, T, J)
         self.task.observe(o, p_tcp)
         achieved = self.task.achieved_goal(p_tcp)
         desired = self.task.goal.copy()

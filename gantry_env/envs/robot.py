@@ -1,24 +1,29 @@
-"""The robot: action spaces and the mapping from an action to the servos' targets.
+"""The robot: action spaces, its part of the observation, and the mapping from an action to the servos' targets.
 
-Two control types:
+Control types (the table :data:`ACTION_SIZES`, by robot version):
 
-- ``"ee"`` (4 numbers in [-1, 1]): a Cartesian displacement of the ``tcp`` (x, y, z in the world,
-  up to ``MAX_EE_STEP`` = 40 mm per 40 ms step) and the gripper. The displacement moves the tcp of
-  the *reference* configuration (the servos' targets); one step of whole-gantry differential IK
-  (:func:`gantry_env.ik.differential_ik_step`: weighted damped least squares on the 6-D error, the
-  gripper kept pointing down, the gantry axes preferred for horizontal motion and a null-space
-  posture term pulling the arm towards ``home``) turns it into the 8 joint targets, so gantry and arm
-  move together.
-- ``"joints"`` (9 numbers): displacements of the 8 joint targets, up to each axis's velocity limit
-  times the control period, and the gripper.
+- ``"ee"``: a Cartesian displacement of the ``tcp`` (x, y, z in the world, up to ``MAX_EE_STEP`` =
+  40 mm per 40 ms step), in v1 also a turn of the gripper about the vertical (up to ``MAX_YAW_STEP``
+  per step), and the gripper. The displacement moves the tcp of the *reference* configuration (the
+  servos' targets); one step of whole-gantry differential IK
+  (:func:`gantry_env.kinematics.differential_ik_step`: weighted damped least squares on the 6-D
+  error, the gripper kept pointing down (v0: at its home yaw; v1: at the commanded yaw), the gantry
+  axes preferred for horizontal motion and a null-space posture term pulling the arm towards
+  ``home``) turns it into the 8 joint targets, so gantry and arm move together.
+- ``"ee_pose"`` (v1): the displacement and a rotation-vector change of the tcp orientation (world
+  frame, up to ``MAX_ROT_STEP`` per step), for approaches from any direction.
+- ``"joints"``: displacements of the 8 joint targets, up to each axis's velocity limit times the
+  control period, and the gripper.
 
-The gripper number is absolute: -1 closes (fingers' target 0 mm), +1 opens (40 mm per finger); its
-target moves at most ``GRIPPER_VELOCITY_LIMIT`` x 40 ms per step. Every target is clipped to the
-joint ranges and rate-limited at ``VELOCITY_LIMIT`` (MuJoCo has no velocity limit of its own: the
-command interface is where the limit lives).
+The gripper number (always last) is absolute: -1 closes (fingers' target 0 mm), +1 opens (40 mm per
+finger); its target moves at most ``GRIPPER_VELOCITY_LIMIT`` x 40 ms per step. Every target is
+clipped to the joint ranges and rate-limited at ``VELOCITY_LIMIT`` (MuJoCo has no velocity limit of
+its own: the command interface is where the limit lives).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from gymnasium import spaces
@@ -29,19 +34,41 @@ from gantry_env.envs.sim import GantrySim
 from gantry_env.errors import GantryValueError
 from gantry_env.kinematics.forward import fk_and_jacobian
 from gantry_env.kinematics.ik import Q_HOME, R_WORLD_TCP_DOWN, differential_ik_step
+from gantry_env.kinematics.so3 import exp as so3_exp
+from gantry_env.kinematics.so3 import rot_z
 from gantry_env.model import constants as C
 
 FloatArray = NDArray[np.float64]
 
-#: control type -> action size: the one list of control types
-ACTION_SIZES: dict[str, int] = {"ee": 4, "joints": 9}
-CONTROL_TYPES: tuple[str, ...] = tuple(ACTION_SIZES)
+#: robot version -> control type -> action size: the one table of control types and action sizes
+ACTION_SIZES: dict[int, dict[str, int]] = {
+    0: {"ee": 4, "joints": 9},
+    1: {"ee": 5, "ee_pose": 7, "joints": 9},
+}
+ROBOT_VERSIONS: tuple[int, ...] = tuple(ACTION_SIZES)
+CONTROL_TYPES: tuple[str, ...] = tuple(ACTION_SIZES[0])  # v0's
+
+MAX_YAW_STEP = 0.1  # [rad] largest turn of the gripper about the vertical per control step (v1 "ee")
+MAX_ROT_STEP = 0.1  # [rad] largest rotation-vector change of the tcp per control step ("ee_pose")
 
 
-def check_control_type(control_type: str) -> str:
-    """``control_type`` if it is one of :data:`CONTROL_TYPES`, else a GantryValueError listing them."""
-    if not isinstance(control_type, str) or control_type not in ACTION_SIZES:
-        raise GantryValueError(f"control_type must be one of {CONTROL_TYPES}; got {control_type!r}")
+def check_version(version: int) -> int:
+    """``version`` if the robot has it, else a GantryValueError listing the versions."""
+    if isinstance(version, bool) or not isinstance(version, int | np.integer) or int(version) not in ACTION_SIZES:
+        raise GantryValueError(f"version must be one of {ROBOT_VERSIONS}; got {version!r}")
+    return int(version)
+
+
+def control_types(version: int = 0) -> tuple[str, ...]:
+    """The control types of robot ``version``, in order."""
+    return tuple(ACTION_SIZES[check_version(version)])
+
+
+def check_control_type(control_type: str, version: int = 0) -> str:
+    """``control_type`` if robot ``version`` has it, else a GantryValueError listing the valid ones."""
+    valid = control_types(version)
+    if not isinstance(control_type, str) or control_type not in valid:
+        raise GantryValueError(f"control_type must be one of {valid} (version {version}); got {control_type!r}")
     return control_type
 
 
@@ -72,6 +99,42 @@ ROBOT_OBS = ObsLayout(
     ]
 )
 
+#: v1 adds the tcp orientation, continuous: the first two columns of R_world_tcp (the third is their
+#: cross product)
+ROBOT_OBS_V1 = ROBOT_OBS + ObsLayout(
+    [ObsField("tcp_rot", 6, -1.0, 1.0, "", "tcp orientation: columns x and y of R_world_tcp")]
+)
+_ROBOT_OBS_BY_VERSION = {0: ROBOT_OBS, 1: ROBOT_OBS_V1}
+
+
+def robot_obs(version: int = 0) -> ObsLayout:
+    """The robot's part of the observation of robot ``version``."""
+    return _ROBOT_OBS_BY_VERSION[check_version(version)]
+
+
+def gripper_yaw(R_world_tcp: FloatArray) -> float:
+    """Turn [rad] of the gripper about the vertical from its home orientation: R = Rz(yaw) R_down when it
+    points down (for a tilted gripper, the turn of its x axis projected on the floor)."""
+    # R_down maps tcp x to -world x: yaw = angle of -x_tcp in the floor plane
+    return math.atan2(-float(R_world_tcp[1, 0]), -float(R_world_tcp[0, 0]))
+
+
+def tcp_rotation(layout: ObsLayout, obs: FloatArray) -> FloatArray:
+    """(3, 3) R_world_tcp from an observation vector: its ``tcp_rot`` field (v1), else pointing down at
+    the home yaw (v0, where ``ee`` control keeps it there)."""
+    if "tcp_rot" not in layout:
+        return R_WORLD_TCP_DOWN
+    c = layout.get(obs, "tcp_rot")  # (6,) columns x and y
+    x, y = c[:3], c[3:]
+    R = np.empty((3, 3))
+    R[:, 0], R[:, 1], R[:, 2] = x, y, np.cross(x, y)
+    return R
+
+
+def down_at_yaw(yaw: float) -> FloatArray:
+    """(3, 3) R_world_tcp of the gripper pointing down, turned by ``yaw`` [rad] about the vertical."""
+    return rot_z(yaw) @ R_WORLD_TCP_DOWN
+
 TARGET_MARGIN = np.array([0.005, 0.005, 0.03, 0.03, 0.03, 0.03, 0.03, 0.03])  # (8,) [m, m, rad x 6]
 MAX_LEAD_STEPS = 3.0  # targets stay within 3 control steps at full speed of the measured joints
 Q_REF_LOWER = np.asarray(C.Q_LOWER) + TARGET_MARGIN  # (8,) range of the servo targets
@@ -81,10 +144,12 @@ Q_REF_UPPER = np.asarray(C.Q_UPPER) - TARGET_MARGIN  # (8,)
 class GantryRobot:
     """Action space and action -> servo targets for one :class:`GantrySim`."""
 
-    def __init__(self, sim: GantrySim, control_type: str = "ee") -> None:
+    def __init__(self, sim: GantrySim, control_type: str = "ee", version: int = 0) -> None:
         self.sim = sim
-        self.control_type = check_control_type(control_type)
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(ACTION_SIZES[control_type],), dtype=np.float32)
+        self.version = check_version(version)
+        self.control_type = check_control_type(control_type, version)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(ACTION_SIZES[version][control_type],), dtype=np.float32)
+        self.obs = robot_obs(version)
         self.q_home = Q_HOME  # (8,) posture of the differential IK's null-space term
         self.R_down = R_WORLD_TCP_DOWN  # (3, 3) gripper pointing down: the home orientation
         self.dq_max = C.VELOCITY_LIMIT * C.CONTROL_DT  # (8,) [m, rad] per control step
@@ -108,13 +173,14 @@ class GantryRobot:
         """Set the servos' targets from a finite action already clipped to [-1, 1]."""
         sim = self.sim
         q_ref = sim.q_ref.copy()  # (8,)
-        if self.control_type == "ee":
+        if self.control_type != "joints":
             T_ref, J_ref = fk_and_jacobian(q_ref)
             p_des = self._p_des
             np.multiply(action[:3], C.MAX_EE_STEP, out=p_des)
             p_des += T_ref[:3, 3]
             np.minimum(np.maximum(p_des, self.ws_low, out=p_des), self.ws_high, out=p_des)
-            dq = differential_ik_step(q_ref, T_ref, J_ref, p_des, self.R_down, self.q_home, self.q_low, self.q_high)
+            R_des = self._orientation_target(action, T_ref[:3, :3])
+            dq = differential_ik_step(q_ref, T_ref, J_ref, p_des, R_des, self.q_home, self.q_low, self.q_high)
         else:
             dq = action[:8] * self.dq_max
         # rate limit (keeping the direction of the step), then the joint ranges
@@ -131,6 +197,27 @@ class GantryRobot:
         f_ref = sim.gripper_ref
         f_ref += min(max(f_target - f_ref, -self.finger_step), self.finger_step)
         sim.set_gripper_ref(f_ref)
+
+    def _orientation_target(self, action: FloatArray, R_ref: FloatArray) -> FloatArray:
+        """(3, 3) desired tcp orientation of a Cartesian action, from the reference orientation R_ref."""
+        if self.version == 0:
+            return self.R_down  # v0: pointing down at the home yaw
+        if self.control_type == "ee":  # pointing down, turned by the commanded yaw step
+            return down_at_yaw(gripper_yaw(R_ref) + float(action[3]) * MAX_YAW_STEP)
+        return so3_exp(np.asarray(action[3:6]) * MAX_ROT_STEP) @ R_ref  # "ee_pose": world-frame rotation
+
+    def observe(self, obs: FloatArray, q: FloatArray, qd: FloatArray, T: FloatArray, J: FloatArray) -> None:
+        """Write the robot's fields into the observation vector (q, qd measured; T, J = fk_and_jacobian(q))."""
+        L = self.obs
+        obs[L["q"]] = q
+        obs[L["qd"]] = qd
+        obs[L["tcp_pos"]] = T[:3, 3]
+        obs[L["tcp_vel"]] = J[:3] @ qd
+        obs[L["gripper_opening"]] = self.gripper_opening()
+        obs[L["q_ref"]] = self.sim.q_ref
+        obs[L["gripper_ref"]] = self.sim.gripper_ref
+        if self.version >= 1:
+            obs[L["tcp_rot"]] = T[:3, :2].T.ravel()  # column x, then column y
 
     def gripper_opening(self) -> float:
         """Distance between the fingertip pads [m]."""

@@ -20,23 +20,39 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gantry_env.envs.observation import ObsLayout
-from gantry_env.envs.robot import ACTION_SIZES, Q_REF_LOWER, Q_REF_UPPER, ROBOT_OBS, check_control_type
+from gantry_env.envs.robot import (
+    ACTION_SIZES,
+    MAX_ROT_STEP,
+    MAX_YAW_STEP,
+    Q_REF_LOWER,
+    Q_REF_UPPER,
+    ROBOT_OBS,
+    check_control_type,
+    check_version,
+    down_at_yaw,
+    gripper_yaw,
+)
 from gantry_env.errors import GantryValueError
 from gantry_env.kinematics.forward import fk_and_jacobian
 from gantry_env.kinematics.ik import Q_HOME, R_WORLD_TCP_DOWN, differential_ik_step
+from gantry_env.kinematics.so3 import log as so3_log
+from gantry_env.kinematics.so3 import wrap_angle
 from gantry_env.model import constants as C
 
 FloatArray = NDArray[np.float64]
 
 
 class ScriptedPolicy:
-    """Base: turns a desired tcp position and gripper command into an action of the env's type."""
+    """Base: turns a desired tcp position, gripper yaw and gripper command into an action of the env's type."""
 
-    #: the observation layout of the task the policy is written for
+    #: the observation layout of the task the policy is written for (v0; the env passes its own)
     obs: ClassVar[ObsLayout] = ROBOT_OBS
 
-    def __init__(self, control_type: str = "ee") -> None:
-        self.control_type = check_control_type(control_type)
+    def __init__(self, control_type: str = "ee", obs: ObsLayout | None = None, version: int = 0) -> None:
+        self.version = check_version(version)
+        self.control_type = check_control_type(control_type, self.version)
+        if obs is not None:
+            self.obs = obs  # type: ignore[misc]  # the env's layout (its version's robot fields)
         self.q_home = Q_HOME
         self.R_down = R_WORLD_TCP_DOWN
         self.dq_max = C.VELOCITY_LIMIT * C.CONTROL_DT
@@ -49,12 +65,18 @@ class ScriptedPolicy:
         q_ref = self.obs.get(obs["observation"], "q_ref")
         T, J = fk_and_jacobian(q_ref)
         step = np.clip(p_target - T[:3, 3], -C.MAX_EE_STEP, C.MAX_EE_STEP)
-        a = np.empty(ACTION_SIZES[self.control_type], dtype=np.float32)
-        if self.control_type == "ee":
-            a[:3] = step / C.MAX_EE_STEP
-        else:
-            dq = differential_ik_step(q_ref, T, J, T[:3, 3] + step, self.R_down, self.q_home, Q_REF_LOWER, Q_REF_UPPER)
+        a = np.zeros(ACTION_SIZES[self.version][self.control_type], dtype=np.float32)
+        R_des = self.R_down if self.version == 0 else down_at_yaw(self.plan_yaw(obs))
+        if self.control_type == "joints":
+            dq = differential_ik_step(q_ref, T, J, T[:3, 3] + step, R_des, self.q_home, Q_REF_LOWER, Q_REF_UPPER)
             a[:8] = dq / (max(1.0, float(np.max(np.abs(dq) / self.dq_max))) * self.dq_max)
+        else:
+            a[:3] = step / C.MAX_EE_STEP
+            if self.version >= 1 and self.control_type == "ee":
+                a[3] = wrap_angle(self.plan_yaw(obs) - gripper_yaw(T[:3, :3])) / MAX_YAW_STEP
+            elif self.control_type == "ee_pose":  # world-frame rotation vector R_des R^T, direction kept
+                w, _ = so3_log(R_des @ T[:3, :3].T)
+                a[3:6] = w / max(MAX_ROT_STEP, float(np.max(np.abs(w))))
         a[-1] = grip
         return np.clip(a, -1.0, 1.0)
 
@@ -74,6 +96,10 @@ class ScriptedPolicy:
         """(3,) desired tcp position [m] (world) and the gripper command in [-1, 1] (+1 open)."""
         raise NotImplementedError
 
+    def plan_yaw(self, obs: dict[str, FloatArray]) -> float:
+        """Desired turn [rad] of the downward-pointing gripper about the vertical (v1); default: home's."""
+        return 0.0
+
 
 def make_scripted_policy(env: Any) -> ScriptedPolicy:
     """The scripted policy of ``env``'s task (a gantry env, wrapped or not), in its control type."""
@@ -82,7 +108,7 @@ def make_scripted_policy(env: Any) -> ScriptedPolicy:
     cls = getattr(type(task), "scripted_policy", None)
     if cls is None:
         raise GantryValueError(f"no scripted policy for task {type(task).__name__!r}")
-    return cls(u.control_type)
+    return cls(u.control_type, obs=u.obs_layout, version=u.version)
 
 
 __all__ = ["ScriptedPolicy", "make_scripted_policy"]

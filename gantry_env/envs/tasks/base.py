@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gantry_env.envs.observation import ObsLayout
+from gantry_env.envs.robot import check_version, robot_obs
 from gantry_env.envs.sim import GantrySim
 from gantry_env.errors import GantryValueError
 
@@ -60,8 +61,9 @@ class Task(ABC):
     name: ClassVar[str]
     #: the registered ``max_episode_steps`` of its ids
     max_episode_steps: ClassVar[int]
-    #: the whole observation vector: ``ROBOT_OBS + ObsLayout(<the task's fields>)``
-    obs: ClassVar[ObsLayout]
+    #: the task's own observation fields; the whole vector (``self.obs``) is the robot's fields of the
+    #: env's version followed by these
+    obs_fields: ClassVar[ObsLayout]
     #: dense reward terms in order, each with its default weight (the env argument ``<term>_weight``)
     reward_weights: ClassVar[Mapping[str, float]]
     #: keys ``reset(options=...)`` accepts
@@ -69,7 +71,9 @@ class Task(ABC):
     #: its scripted Jacobian-IK controller (``make_scripted_policy`` builds it)
     scripted_policy: ClassVar[type[ScriptedPolicy]]
 
-    def __init__(self, reward_type: str = "sparse", distance_threshold: float = 0.05, **weights: float) -> None:
+    def __init__(
+        self, reward_type: str = "sparse", distance_threshold: float = 0.05, version: int = 0, **weights: float
+    ) -> None:
         if reward_type not in REWARD_TYPES:
             raise GantryValueError(f"reward_type must be one of {REWARD_TYPES}; got {reward_type!r}")
         threshold = _finite(distance_threshold, "distance_threshold", "a positive number [m]")
@@ -82,6 +86,8 @@ class Task(ABC):
                 f"unknown argument(s) {unknown} for task {self.name!r}; valid weight arguments: {list(valid)}"
             )
         given = {k: _finite(v, k, "a finite number") for k, v in weights.items()}
+        self.version = check_version(version)
+        self.obs: ObsLayout = robot_obs(self.version) + self.obs_fields
         self.reward_type = reward_type
         self.distance_threshold = threshold
         self.weights: dict[str, float] = {t: given.get(f"{t}_weight", float(w)) for t, w in self.reward_weights.items()}
@@ -116,7 +122,7 @@ class Task(ABC):
 
     @abstractmethod
     def observe(self, obs: FloatArray, p_tcp: FloatArray) -> None:
-        """Write the task's fields of :attr:`obs` into the observation vector ``obs`` (the robot's are there)."""
+        """Write the task's fields (``obs_fields``) into the observation vector ``obs`` (the robot's are there)."""
 
     @abstractmethod
     def achieved_goal(self, p_tcp: FloatArray) -> FloatArray:

@@ -14,8 +14,10 @@ import mujoco
 import numpy as np
 
 from gantry_env.envs.observation import ObsField, ObsLayout
-from gantry_env.envs.robot import ROBOT_OBS, WORLD_BOUND
+from gantry_env.envs.robot import ROBOT_OBS, WORLD_BOUND, gripper_yaw, tcp_rotation
 from gantry_env.envs.tasks.base import FloatArray, Task, goal_distance, info_column
+from gantry_env.errors import GantryValueError
+from gantry_env.kinematics.so3 import wrap_angle
 from gantry_env.model import constants as C
 from gantry_env.policies.scripted import ScriptedPolicy
 
@@ -84,7 +86,7 @@ def add_box(spec: mujoco.MjSpec) -> None:
 
 # --- observation ---------------------------------------------------------------------------------
 _V, _A = 50.0, 500.0  # [m/s], [rad/s]: generous bounds
-PICK_AND_PLACE_OBS = ROBOT_OBS + ObsLayout(
+PICK_AND_PLACE_FIELDS = ObsLayout(
     [
         ObsField("object_pos", 3, -WORLD_BOUND, WORLD_BOUND, "m", "box position"),
         ObsField("object_quat", 4, -1.0, 1.0, "", "box orientation, quaternion (w ≥ 0)"),
@@ -93,15 +95,36 @@ PICK_AND_PLACE_OBS = ROBOT_OBS + ObsLayout(
         ObsField("object_rel_tcp", 3, -2 * WORLD_BOUND, 2 * WORLD_BOUND, "m", "box position relative to the tcp"),
     ]
 )
+PICK_AND_PLACE_OBS = ROBOT_OBS + PICK_AND_PLACE_FIELDS  # v0's whole observation
 
 
-def is_grasped(rel: FloatArray, opening: float) -> bool:
+def box_yaw(quat: FloatArray) -> float:
+    """Turn [rad] of the box about the vertical from its quaternion (w, x, y, z) (a box resting on a face)."""
+    w, x, y, z = (float(v) for v in quat)
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def quat_from_yaw(yaw: float) -> FloatArray:
+    """(4,) quaternion (w, x, y, z) of a turn ``yaw`` [rad] about the vertical."""
+    return np.array([math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)])
+
+
+def is_grasped(rel_tcp: FloatArray, opening: float) -> bool:
     """The one grasp test: the box sits between the fingertip pads and they close on it.
 
-    ``rel`` (3,) box centre minus tcp [m] (world), ``opening`` distance between the pads [m]; both are
-    in the observation, so the reward, the info and the scripted policy all use this test.
+    ``rel_tcp`` (3,) box centre minus tcp [m] in the tcp frame (the pads close along its y axis),
+    ``opening`` distance between the pads [m]; both come from the observation (:func:`grasp_from_obs`),
+    so the reward, the info and the scripted policy all use this test, at any gripper yaw.
     """
-    return bool(abs(rel[0]) < 0.015 and abs(rel[1]) < 0.015 and abs(rel[2]) < 0.02 and opening < 2 * H + 0.003)
+    return bool(
+        abs(rel_tcp[0]) < 0.015 and abs(rel_tcp[1]) < 0.015 and abs(rel_tcp[2]) < 0.02 and opening < 2 * H + 0.003
+    )
+
+
+def grasp_from_obs(layout: ObsLayout, obs: FloatArray) -> bool:
+    """:func:`is_grasped` of an observation vector of ``layout``."""
+    rel_tcp = tcp_rotation(layout, obs).T @ layout.get(obs, "object_rel_tcp")
+    return is_grasped(rel_tcp, float(layout.get(obs, "gripper_opening")[0]))
 
 
 # --- scripted policy -----------------------------------------------------------------------------
@@ -111,6 +134,7 @@ XY_ALIGN = 0.006  # [m] horizontal alignment before descending / lowering
 NEAR_GOAL = 0.03  # [m] horizontal box-to-goal distance under which the box is lined up, not lifted
 PLACE_TOLERANCE = 0.008  # [m] box-to-goal distance at which a floor goal is released
 DONE_TOLERANCE = 0.02  # [m] a released box this close to a floor goal is left there
+YAW_ALIGN = 0.03  # [rad] gripper-to-box yaw error under which the gripper descends (v1)
 
 
 class ScriptedPickAndPlace(ScriptedPolicy):
@@ -132,7 +156,7 @@ class ScriptedPickAndPlace(ScriptedPolicy):
         rel = b - p
         floor_goal = goal[2] < H + 0.01
         to_goal = goal - b
-        if is_grasped(rel, opening):
+        if grasp_from_obs(L, o):
             if floor_goal and np.linalg.norm(to_goal) < PLACE_TOLERANCE:
                 return p.copy(), 1.0  # placed: release where it stands
             d_xy = float(np.linalg.norm(to_goal[:2]))
@@ -150,12 +174,31 @@ class ScriptedPickAndPlace(ScriptedPolicy):
             return np.array([b[0], b[1], b[2] + APPROACH_HEIGHT]), 1.0  # done: retreat upwards, open
         if opening < 2 * H - 0.005:  # closed on nothing: open and go back up
             return np.array([p[0], p[1], b[2] + APPROACH_HEIGHT]), 1.0
-        if np.linalg.norm(rel[:2]) > XY_ALIGN:
-            z = b[2] + APPROACH_HEIGHT if np.linalg.norm(rel[:2]) > 0.03 else max(p[2], b[2] + 0.03)
+        if np.linalg.norm(rel[:2]) > XY_ALIGN or not self._yaw_aligned(obs):
+            near = np.linalg.norm(rel[:2]) <= 0.03 and self._yaw_aligned(obs)
+            z = max(p[2], b[2] + 0.03) if near else b[2] + APPROACH_HEIGHT
             return np.array([b[0], b[1], z]), 1.0
         if rel[2] < -0.004:  # above the box: descend with the fingers open
             return b.copy(), 1.0
         return b.copy(), -1.0  # at the box: close
+
+    def plan_yaw(self, obs: dict[str, FloatArray]) -> float:
+        """v1: the box's yaw, the nearest of its four equivalent quarter turns to the gripper's yaw;
+        holding it, the gripper keeps its yaw."""
+        o = obs["observation"]
+        L = self.obs
+        now = gripper_yaw(tcp_rotation(L, o))
+        if grasp_from_obs(L, o):
+            return now
+        theta = box_yaw(L.get(o, "object_quat"))
+        quarter = 0.5 * math.pi
+        return theta + quarter * round(wrap_angle(now - theta) / quarter)
+
+    def _yaw_aligned(self, obs: dict[str, FloatArray]) -> bool:
+        if self.version == 0:
+            return True  # v0: boxes lie at yaw 0 and the gripper keeps its home yaw
+        now = gripper_yaw(tcp_rotation(self.obs, obs["observation"]))
+        return abs(wrap_angle(self.plan_yaw(obs) - now)) < YAW_ALIGN
 
 
 # --- the task ------------------------------------------------------------------------------------
@@ -164,10 +207,15 @@ class PickAndPlace(Task):
 
     name = "pick_and_place"
     max_episode_steps = 200  # the scripted controller needs at most ~115
-    obs = PICK_AND_PLACE_OBS
+    obs_fields = PICK_AND_PLACE_FIELDS
     reward_weights = {"reach": 1.0, "grasp": 0.25, "lift": 0.25, "carry": 1.0, "place": 1.0}
     option_keys = ("goal", "object")
     scripted_policy = ScriptedPickAndPlace
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        if self.version >= 1:  # v1: boxes lie at any yaw
+            self.option_keys = ("goal", "object", "object_yaw")  # type: ignore[misc]
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:
         add_box(spec)
@@ -175,12 +223,29 @@ class PickAndPlace(Task):
     def check_options(self, options: Mapping[str, Any]) -> None:
         self._option_vector(options, "object", OBJECT_LOW, OBJECT_HIGH)
         self._option_vector(options, "goal", GOAL_LOW, GOAL_HIGH)
+        self._option_yaw(options)
+
+    @staticmethod
+    def _option_yaw(options: Mapping[str, Any] | None) -> float | None:
+        if not options or options.get("object_yaw") is None:
+            return None
+        v = options["object_yaw"]
+        try:
+            yaw = float(v)
+        except (TypeError, ValueError):
+            yaw = math.nan
+        if isinstance(v, bool) or not (-math.pi <= yaw < math.pi):
+            raise GantryValueError(f"options['object_yaw'] must be a number in [-pi, pi) [rad]; got {v!r}")
+        return yaw
 
     def reset(self, np_random: np.random.Generator, options: Mapping[str, Any] | None) -> None:
         obj = self._option_vector(options, "object", OBJECT_LOW, OBJECT_HIGH)
         goal = self._option_vector(options, "goal", GOAL_LOW, GOAL_HIGH)
+        yaw = self._option_yaw(options)
         if obj is None:
             obj = np.array([*np_random.uniform(FLOOR_LOW, FLOOR_HIGH), H])
+        if self.version >= 1 and yaw is None:
+            yaw = float(np_random.uniform(-math.pi, math.pi))
         if goal is None:
             for _ in range(1000):
                 xy = np_random.uniform(FLOOR_LOW, FLOOR_HIGH)
@@ -189,7 +254,10 @@ class PickAndPlace(Task):
             z = np_random.uniform(*AIR_HEIGHT) if np_random.uniform() < AIR_GOAL_PROBABILITY else H
             goal = np.array([*xy, z])
         self.goal = goal
-        self.sim.set_object_pose(obj)
+        if yaw is None:
+            self.sim.set_object_pose(obj)  # v0: at yaw 0
+        else:
+            self.sim.set_object_pose(obj, quat_from_yaw(yaw))
         self.sim.set_target_marker(goal)
 
     def observe(self, obs: FloatArray, p_tcp: FloatArray) -> None:
@@ -208,7 +276,7 @@ class PickAndPlace(Task):
     def step_info(self, obs: FloatArray, achieved: FloatArray) -> dict[str, Any]:
         L = self.obs
         rel = L.get(obs, "object_rel_tcp")
-        grasped = is_grasped(rel, float(L.get(obs, "gripper_opening")[0]))
+        grasped = grasp_from_obs(L, obs)
         w = self.weights
         lift = min(max((achieved[2] - H) / LIFT_HEIGHT, 0.0), 1.0) if grasped else 0.0
         return {

@@ -17,14 +17,14 @@ from gantry_env.policies.scripted import ScriptedPolicy
 GOAL_LOW = np.array([-0.9, -0.55, 0.04])
 GOAL_HIGH = np.array([0.9, 0.55, 0.20])
 
-#: the robot's fields only: the target is the desired goal
-REACH_OBS = ROBOT_OBS + ObsLayout([])
+#: no fields of its own: the target is the desired goal
+REACH_FIELDS = ObsLayout([])
 
 
 class ScriptedReach(ScriptedPolicy):
     """Straight to the target, gripper open."""
 
-    obs = REACH_OBS
+    obs = ROBOT_OBS + REACH_FIELDS
 
     def plan(self, obs: dict[str, FloatArray]) -> tuple[FloatArray, float]:
         return np.asarray(obs["desired_goal"], dtype=np.float64), 1.0
@@ -35,7 +35,7 @@ class Reach(Task):
 
     name = "reach"
     max_episode_steps = 100  # the scripted controller needs at most ~46
-    obs = REACH_OBS
+    obs_fields = REACH_FIELDS
     reward_weights = {"distance": 1.0}
     option_keys = ("goal",)
     scripted_policy = ScriptedReach
