@@ -4,20 +4,21 @@ One function, :func:`evaluate_policy`, used by ``python -m train.evaluate`` (the
 periodic evaluation and by the comparison script. The policy is anything that maps an observation to
 an action:
 
-- the string ``"scripted"``: the env's scripted Jacobian-IK policy (:mod:`gantry_env.scripted`);
-- a path to a Stable-Baselines3 ``.zip`` (loaded with :func:`load_sb3_model`, the algorithm read
-  from the file);
+- the string ``"scripted"``: the env's scripted Jacobian-IK policy (:mod:`gantry_env.policies`);
 - an object with an SB3-style ``predict(obs, state=None, episode_start=None, deterministic=True)``
-  (an SB3 model, a scripted policy), called with ``deterministic=True``;
+  (a Stable-Baselines3 model, a scripted policy), called with ``deterministic=True``;
 - a plain callable ``obs -> action``.
+
+Model files are not read here: ``train.sb3io.load_sb3_model`` loads a Stable-Baselines3 zip (and
+``python -m train.evaluate --policy PATH.zip`` does it for you); this module imports no
+Stable-Baselines3 or torch.
 
 Episode ``i`` starts from ``reset(seed=seed + i)``, so two policies evaluated with the same ``seed``
 meet the same boxes and goals. Every episode runs to the registered limit (the envs never
 terminate): "success at the end" is ``info["is_success"]`` on the last step (the usual
 gymnasium-robotics measure and the headline number), "success at any step" whether it was ever 1.
-
-Stable-Baselines3 is imported only inside :func:`load_sb3_model`: training scripts import this
-module freely.
+The video of the first episode is seen from the model's ``follow`` camera by default
+(:data:`gantry_env.model.constants.CAMERA_FOLLOW`: it rides on the crab and looks at the gripper).
 """
 
 from __future__ import annotations
@@ -27,7 +28,6 @@ import json
 import math
 import os
 import time
-import zipfile
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -37,41 +37,18 @@ import gymnasium
 import numpy as np
 
 import gantry_env  # noqa: F401  (registers the ids)
-from gantry_env.errors import GantryAssetError, GantryValueError
-from gantry_env.fileio import FILE_MODE, atomic_path, write_atomic  # noqa: F401  (FILE_MODE re-exported)
+from gantry_env.errors import GantryValueError
+from gantry_env.fileio import atomic_path, write_atomic
+from gantry_env.model.constants import CAMERA_FOLLOW
 from gantry_env.registration import ENV_IDS, ENV_SPECS
 
 CONTROL_TYPES = ("ee", "joints")
+POLICY_KINDS = "policy must be 'scripted', a callable obs -> action or an object with predict()"
+LOAD_HINT = "a model file is loaded first: train.sb3io.load_sb3_model, or python -m train.evaluate --policy PATH"
 Z95 = 1.959963984540054  # two-sided 95 % normal quantile
 #: steps-to-success percentiles reported in the distribution
 PERCENTILES = (5, 25, 50, 75, 95, 99, 100)
 HISTOGRAM_BINS = 10  # equal bins over [0, episode limit]
-
-#: algorithm name -> (module, class). TD3 and DDPG share a policy class (DDPG is TD3 with one update
-#: delay and no target noise), PPO/A2C/TRPO share ActorCriticPolicy: told apart by the saved data.
-ALGORITHMS: dict[str, tuple[str, str]] = {
-    "sac": ("stable_baselines3", "SAC"),
-    "td3": ("stable_baselines3", "TD3"),
-    "ddpg": ("stable_baselines3", "DDPG"),
-    "ppo": ("stable_baselines3", "PPO"),
-    "a2c": ("stable_baselines3", "A2C"),
-    "tqc": ("sb3_contrib", "TQC"),
-    "crossq": ("sb3_contrib", "CrossQ"),
-    "trpo": ("sb3_contrib", "TRPO"),
-    "ars": ("sb3_contrib", "ARS"),
-    "recurrentppo": ("sb3_contrib", "RecurrentPPO"),
-}
-#: replaced in a model's saved data at load time (evaluation needs none of it): a plain replay buffer
-#: of one transition (a HerReplayBuffer cannot be built without an env), and constant schedules
-#: (pickled lambdas do not load across Python versions)
-LOAD_OVERRIDES: dict[str, Any] = {
-    "replay_buffer_class": None,
-    "replay_buffer_kwargs": {},
-    "buffer_size": 1,
-    "learning_rate": 0.0,
-    "lr_schedule": lambda _: 0.0,
-    "clip_range": lambda _: 0.0,
-}
 
 
 # --------------------------------------------------------------------------------------------------
@@ -315,7 +292,7 @@ def ffmpeg_available() -> bool:
         import imageio_ffmpeg
 
         return bool(imageio_ffmpeg.get_ffmpeg_exe())
-    except Exception:  # not installed, or no binary for this platform
+    except (ImportError, RuntimeError, OSError):  # not installed, or no binary for this platform
         return False
 
 
@@ -350,111 +327,6 @@ def check_env_id(env_id: str) -> None:
 def check_control_type(control_type: str) -> None:
     if control_type not in CONTROL_TYPES:
         raise GantryValueError(f"control_type must be one of {CONTROL_TYPES}; got {control_type!r}")
-
-
-def resolve_model_path(path: str | os.PathLike[str]) -> Path:
-    p = Path(path)
-    if p.is_file():
-        return p
-    if p.suffix != ".zip" and p.with_name(p.name + ".zip").is_file():
-        return p.with_name(p.name + ".zip")
-    raise GantryAssetError(f"model file not found: {str(p)!r}")
-
-
-def read_sb3_data(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """The ``data`` JSON of an SB3 zip (as saved, nothing unpickled)."""
-    p = resolve_model_path(path)
-    try:
-        with zipfile.ZipFile(p) as z:
-            data = json.loads(z.read("data"))
-    except zipfile.BadZipFile as e:
-        raise GantryAssetError(f"{str(p)!r} is not a valid zip file ({e})") from None
-    except KeyError:
-        raise GantryAssetError(f"{str(p)!r} is not a Stable-Baselines3 model (no 'data' in the zip)") from None
-    except (json.JSONDecodeError, UnicodeDecodeError, OSError) as e:
-        raise GantryAssetError(f"{str(p)!r}: unreadable model 'data' ({type(e).__name__}: {e})") from None
-    if not isinstance(data, dict):
-        raise GantryAssetError(f"{str(p)!r}: the model's 'data' is not a JSON object")
-    return data
-
-
-def detect_algorithm(data: Mapping[str, Any]) -> tuple[str, ...]:
-    """Algorithm names that fit an SB3 ``data`` dict, best first; () if it cannot be told.
-
-    The policy class's module names the off-policy algorithms (``stable_baselines3.sac.policies``,
-    ``sb3_contrib.tqc.policies``, ...); the on-policy ones share ``ActorCriticPolicy`` and are told
-    apart by their hyper-parameters (PPO saves ``clip_range``, TRPO ``cg_max_steps``).
-    """
-    pc = data.get("policy_class")
-    module = pc.get("__module__", "") if isinstance(pc, Mapping) else ""
-    parts = module.split(".")
-    for name in ("sac", "tqc", "crossq", "ars"):
-        if name in parts:
-            return (name,)
-    if "td3" in parts:
-        return ("td3", "ddpg")
-    if "recurrent" in parts:
-        return ("recurrentppo",)
-    if module.endswith("common.policies"):
-        if "cg_max_steps" in data:
-            return ("trpo",)
-        if "clip_range" in data:
-            return ("ppo",)
-        if "n_steps" in data and "gae_lambda" in data:
-            return ("a2c",)
-    return ()
-
-
-def load_sb3_model(path: str | os.PathLike[str], algo: str | None = None) -> tuple[Any, str]:
-    """Load an SB3 model zip on the CPU: (model, algorithm name).
-
-    The algorithm is read from the file; ``algo`` gives it where the file does not tell, and must
-    agree with the file where it does. Raises GantryAssetError (missing or unreadable file) or
-    GantryValueError (unknown or contradicting algorithm).
-    """
-    p = resolve_model_path(path)
-    data = read_sb3_data(p)
-    found = detect_algorithm(data)
-    if algo is not None:
-        algo = algo.lower()
-        if algo not in ALGORITHMS:
-            raise GantryValueError(f"unknown algorithm {algo!r}; valid: {sorted(ALGORITHMS)}")
-        if found and algo not in found:
-            raise GantryValueError(f"{str(p)!r} holds a {found[0].upper()} model, not {algo.upper()}")
-    elif found:
-        algo = found[0]
-    else:
-        raise GantryValueError(
-            f"cannot tell the algorithm of {str(p)!r}; give it (--algo, one of {sorted(ALGORITHMS)})"
-        )
-    module, cls_name = ALGORITHMS[algo]
-    import importlib
-
-    try:
-        cls = getattr(importlib.import_module(module), cls_name)
-    except (ImportError, AttributeError) as e:
-        raise GantryValueError(f"algorithm {algo!r} needs {module}.{cls_name}: not available ({e})") from None
-    try:
-        model = cls.load(str(p), device="cpu", custom_objects=LOAD_OVERRIDES)
-    except Exception as e:  # corrupt tensors, pickles from another version, ...
-        msg = str(e).strip().splitlines()[0] if str(e).strip() else ""
-        raise GantryAssetError(f"cannot load {str(p)!r} as {cls_name}: {type(e).__name__}: {msg}") from None
-    return model, algo
-
-
-def read_sidecar(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """The ``<name>.json`` the training script writes beside ``<name>.zip`` ({} if there is none)."""
-    p = resolve_model_path(path)
-    side = p.with_suffix(".json")
-    if not side.is_file():
-        return {}
-    try:
-        d = json.loads(side.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError, OSError) as e:
-        raise GantryAssetError(f"cannot read {str(side)!r}: {e}") from None
-    if not isinstance(d, dict):
-        raise GantryAssetError(f"{str(side)!r} is not a JSON object")
-    return d
 
 
 def _space_summary(space: gymnasium.Space) -> str:
@@ -507,11 +379,7 @@ class _Actor:
             except (TypeError, ValueError):
                 pass
         elif not callable(policy):
-            raise GantryValueError(
-                "policy must be 'scripted', a model path, a callable obs -> action or an object with "
-                "predict(); "
-                f"got {type(policy).__name__}"
-            )
+            raise GantryValueError(f"{POLICY_KINDS}; got {type(policy).__name__}")
         self.state: Any = None
         self.start = True
 
@@ -535,9 +403,16 @@ class _Actor:
 
 
 def describe_policy(policy: Any) -> str:
-    if isinstance(policy, str | os.PathLike):
-        return str(policy)
+    """A policy's name in the results: ``"scripted"`` or its type's name."""
+    if isinstance(policy, str):
+        return policy
     return type(policy).__name__
+
+
+def camera_names(env: gymnasium.Env) -> list[str]:
+    """The names of the cameras of ``env``'s MuJoCo model, in model order."""
+    model = env.unwrapped.model  # type: ignore[attr-defined]
+    return [model.camera(i).name for i in range(model.ncam)]
 
 
 # --------------------------------------------------------------------------------------------------
@@ -549,15 +424,17 @@ def make_env(
     *,
     render_mode: str | None = None,
     video_size: tuple[int, int] = (480, 480),
+    camera: str = CAMERA_FOLLOW,
     max_episode_steps: int | None = None,
     env_kwargs: Mapping[str, Any] | None = None,
 ) -> gymnasium.Env:
+    """``gymnasium.make(env_id)`` with these settings; ``camera`` (a camera name of the model) renders."""
     check_env_id(env_id)
     check_control_type(control_type)
     kw: dict[str, Any] = dict(env_kwargs or {})
     kw["control_type"] = control_type
     if render_mode is not None:
-        kw.update(render_mode=render_mode, width=int(video_size[0]), height=int(video_size[1]))
+        kw.update(render_mode=render_mode, width=int(video_size[0]), height=int(video_size[1]), camera_name=camera)
     if max_episode_steps is not None:
         if not (isinstance(max_episode_steps, int | np.integer) and max_episode_steps >= 1):
             raise GantryValueError(f"max_episode_steps must be a positive integer; got {max_episode_steps!r}")
@@ -573,18 +450,22 @@ def evaluate_policy(
     control_type: str | None = None,
     video: str | os.PathLike[str] | None = None,
     *,
-    algo: str | None = None,
     env_kwargs: Mapping[str, Any] | None = None,
     max_episode_steps: int | None = None,
     video_size: tuple[int, int] = (480, 480),
+    video_camera: str = CAMERA_FOLLOW,
     progress: bool = False,
     keep_episodes: bool = True,
+    policy_name: str | None = None,
 ) -> EvalResult:
     """Run ``episodes`` episodes of ``policy`` on ``env_id`` (episode i from ``reset(seed=seed + i)``).
 
-    ``policy``: ``"scripted"``, a path to an SB3 zip (``algo`` if the file does not tell), an object
-    with SB3 ``predict`` or a callable obs -> action. ``video``: write the first episode there (MP4,
-    or GIF without ffmpeg; the path written is ``result.video``). ``env_kwargs`` go to ``gym.make``
+    ``policy``: ``"scripted"``, an object with SB3 ``predict`` or a callable obs -> action
+    (``policy_name``: its name in the results, default ``"scripted"`` or the type's name). ``video``:
+    write the first episode there (MP4, or GIF without ffmpeg; the path written is ``result.video``),
+    seen from the model's camera ``video_camera`` (``"follow"``, on the crab looking at the gripper;
+    ``"overview"``, the fixed view of the whole gantry; an unknown name raises GantryValueError
+    listing the model's cameras). ``env_kwargs`` go to ``gym.make``
     (e.g. ``reward_type``, ``distance_threshold``); ``max_episode_steps`` overrides the registered
     limit. ``control_type`` (default: ``env_kwargs["control_type"]`` if there, else ``"ee"``) must
     agree with ``env_kwargs``'s. A model whose spaces do not fit the env raises GantryValueError
@@ -602,23 +483,28 @@ def evaluate_policy(
     elif ct_kw is not None and ct_kw != control_type:
         raise GantryValueError(f"control_type={control_type!r} contradicts env_kwargs['control_type']={ct_kw!r}")
     check_control_type(control_type)
-    name = describe_policy(policy)
+    if isinstance(policy, str | os.PathLike) and policy != "scripted":
+        raise GantryValueError(f"{POLICY_KINDS}; got {str(policy)!r} ({LOAD_HINT})")
+    if not isinstance(video_camera, str):
+        raise GantryValueError(f"video_camera must be a camera name (str); got {video_camera!r}")
+    name = describe_policy(policy) if policy_name is None else str(policy_name)
     env = make_env(
         env_id,
         control_type,
         render_mode="rgb_array" if video is not None else None,
         video_size=video_size,
+        camera=video_camera,
         max_episode_steps=max_episode_steps,
         env_kwargs=env_kwargs,
     )
     try:
-        if isinstance(policy, str) and policy == "scripted":
+        cameras = camera_names(env)
+        if video_camera not in cameras:
+            raise GantryValueError(f"unknown camera {video_camera!r}; the model's cameras: {', '.join(cameras)}")
+        if isinstance(policy, str):  # "scripted"
             from gantry_env.policies import make_scripted_policy
 
             policy = make_scripted_policy(env)
-        elif isinstance(policy, str | os.PathLike):
-            policy, algo_name = load_sb3_model(policy, algo)
-            name = f"{name} ({algo_name})"
         check_model_spaces(policy, env, name)
         actor = _Actor(policy)
         spec = env.spec
@@ -713,19 +599,17 @@ def evaluate_policy(
 
 
 __all__ = [
-    "ALGORITHMS",
+    "CONTROL_TYPES",
     "EpisodeResult",
     "EvalResult",
+    "camera_names",
+    "check_control_type",
+    "check_env_id",
     "check_model_spaces",
-    "detect_algorithm",
     "evaluate_policy",
-    "load_sb3_model",
-    "read_sb3_data",
-    "resolve_model_path",
-    "read_sidecar",
+    "make_env",
     "steps_distribution",
     "wilson_interval",
-    "write_atomic",
     "write_results",
     "write_video",
 ]

@@ -1,26 +1,36 @@
-"""gantry_env.evaluation and ``python -m train.evaluate``: outputs, their consistency, and bad input.
+"""gantry_env.evaluation, train.sb3io and ``python -m train.evaluate``: values, outputs, bad input.
 
-Two end-to-end runs go through a subprocess (a scripted run with JSON, Markdown and video; an
-unknown env id); the rest call the library or ``train.evaluate.main`` in-process. The SB3 models
-are tiny (a few steps, no gradient update): only their files and spaces matter here.
+The numbers are checked against independent sources: the env stepped by hand, closed forms of the
+Wilson interval, a policy that never moves. Two end-to-end runs go through a subprocess (a
+scripted run with JSON, Markdown and video; an unknown env id); the rest call the library or
+``train.evaluate.main`` in-process. The SB3 models are tiny (a few steps, no gradient update): only
+their files and spaces matter here.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
 from gantry_env import evaluation as ev
 from gantry_env.envs import OBS_SLICES
-from gantry_env.errors import GantryAssetError, GantryValueError
+from gantry_env.errors import GantryValueError
+from gantry_env.fileio import FILE_MODE, write_atomic
+from gantry_env.model.constants import CAMERA_FOLLOW, CAMERA_OVERVIEW
+from gantry_env.policies import make_scripted_policy
 from train import evaluate as cli
+from train import sb3io
 
 REPO = Path(__file__).resolve().parents[1]
 REACH = "GantryReach-v0"
@@ -56,12 +66,7 @@ RESULT_KEYS = {
 # fixtures: tiny SB3 models
 # --------------------------------------------------------------------------------------------------
 def _save_model(algo: str, env_id: str, control_type: str, path: Path, sidecar: bool) -> Path:
-    import gymnasium as gym
-
-    import gantry_env  # noqa: F401
-
-    module, cls_name = ev.ALGORITHMS[algo]
-    cls = getattr(__import__(module, fromlist=[cls_name]), cls_name)
+    cls = sb3io.algo_class(algo)
     env = gym.make(env_id, control_type=control_type)
     if algo == "ppo":
         kw = {"n_steps": 8, "batch_size": 8, "n_epochs": 1}
@@ -112,6 +117,20 @@ def test_wilson_interval_known_values_and_bounds() -> None:
         assert 0.0 <= lo <= k / 10 <= hi <= 1.0
     with pytest.raises(GantryValueError):
         ev.wilson_interval(3, 2)
+
+
+@pytest.mark.parametrize("n", [1, 4, 10, 200])
+def test_wilson_interval_closed_forms_at_the_edges(n: int) -> None:
+    # k = 0: (0, z^2 / (n + z^2)); k = n: (n / (n + z^2), 1); k = n / 2: symmetric about 1/2
+    z2 = ev.Z95**2
+    assert ev.wilson_interval(0, n) == (0.0, pytest.approx(z2 / (n + z2), abs=1e-12))
+    assert ev.wilson_interval(n, n) == (pytest.approx(n / (n + z2), abs=1e-12), 1.0)
+    if n % 2 == 0:
+        lo, hi = ev.wilson_interval(n // 2, n)
+        assert lo + hi == pytest.approx(1.0, abs=1e-12)
+        # half width z * sqrt(n / 4 + z^2 / 4) / (n + z^2), the Wilson formula at p = 1/2
+        assert (hi - lo) / 2 == pytest.approx(ev.Z95 * np.sqrt(n / 4 + z2 / 4) / (n + z2), abs=1e-12)
+    assert ev.wilson_interval(0, 10)[1] == pytest.approx(0.27753, abs=1e-5)  # the tabulated 0/10 upper bound
 
 
 def test_steps_distribution() -> None:
@@ -171,6 +190,137 @@ def test_path_length_is_at_least_the_straight_line(scripted_reach: ev.EvalResult
     env.close()
 
 
+class LeaveAfterSuccess:
+    """Reach: the scripted policy until the tcp is 2 cm from the goal, then full speed along x away
+    from it, in the episodes (counted by ``reset``) that ``leave`` picks: success at some step, not
+    at the end."""
+
+    def __init__(self, env_id: str, leave: Callable[[int], bool] = lambda episode: True) -> None:
+        env = gym.make(env_id)
+        self.scripted = make_scripted_policy(env)
+        env.close()
+        self.leave, self.episode, self.leaving = leave, -1, False
+
+    def reset(self) -> None:
+        self.episode, self.leaving = self.episode + 1, False
+
+    def __call__(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        goal = obs["desired_goal"]
+        if self.leave(self.episode) and np.linalg.norm(obs["achieved_goal"] - goal) < 0.02:  # [m]
+            self.leaving = True
+        if not self.leaving:
+            return np.asarray(self.scripted(obs))
+        return np.array([-1.0 if goal[0] > 0 else 1.0, 0.0, 0.0, 0.0])  # (4,) ee: dx, dy, dz, grip
+
+
+def _by_hand(env_id: str, seed: int, policy: Any, limit: int) -> dict[str, float | int | None]:
+    """One episode stepped here, without the evaluation code: what evaluate_policy must report."""
+    env = gym.make(env_id, max_episode_steps=limit)
+    if hasattr(policy, "reset"):
+        policy.reset()
+    obs, _ = env.reset(seed=seed)
+    first, ret, info = None, 0.0, {}
+    for t in range(1, limit + 1):
+        obs, reward, terminated, truncated, info = env.step(policy(obs))
+        ret += float(reward)
+        if info["is_success"] and first is None:
+            first = t
+        if terminated or truncated:
+            break
+    env.close()
+    return {"steps": t, "first": first, "end": bool(info["is_success"]), "distance": info["distance"], "return": ret}
+
+
+@pytest.mark.parametrize(("env_id", "seed0"), [(REACH, 7), (PNP, 3)])
+def test_scripted_matches_the_env_stepped_by_hand(env_id: str, seed0: int, scripted_reach: ev.EvalResult) -> None:
+    env = gym.make(env_id)
+    policy = make_scripted_policy(env)
+    limit = int(env.spec.max_episode_steps)  # type: ignore[union-attr]
+    env.close()
+    r = scripted_reach if env_id == REACH else ev.evaluate_policy(env_id, "scripted", episodes=2, seed=seed0)
+    assert r.success_rate == 1.0 and r.success_any_rate == 1.0
+    for e in r.episode_results:
+        hand = _by_hand(env_id, e.seed, policy, limit)
+        assert hand["end"] and hand["first"] is not None
+        assert (e.steps, e.steps_to_success, e.success_end) == (hand["steps"], hand["first"], True)
+        assert e.final_distance == hand["distance"] and e.episode_return == pytest.approx(hand["return"], abs=1e-9)
+    firsts = [_by_hand(env_id, e.seed, policy, limit)["first"] for e in r.episode_results]
+    assert r.steps_to_success["median"] == np.median(firsts) and r.steps_to_success["max"] == max(firsts)  # type: ignore[type-var]
+
+
+def test_success_at_the_end_is_the_last_step() -> None:
+    r = ev.evaluate_policy(REACH, LeaveAfterSuccess(REACH), episodes=2, seed=0)
+    assert r.success_rate == 0.0 and r.success_any_rate == 1.0  # reached, then left
+    assert r.success_rate_ci95 == ev.wilson_interval(0, 2) and r.success_any_rate_ci95 == ev.wilson_interval(2, 2)
+    for e in r.episode_results:
+        hand = _by_hand(REACH, e.seed, LeaveAfterSuccess(REACH), r.max_episode_steps)
+        assert (e.success_end, e.success_any, e.steps_to_success) == (False, True, hand["first"])
+        assert not hand["end"] and e.final_distance == hand["distance"] > 0.05  # [m] beyond the threshold
+
+
+def test_a_policy_that_never_moves_never_places_the_box() -> None:
+    env = gym.make(PNP)
+    start = []
+    for seed in (0, 1):
+        obs, _ = env.reset(seed=seed)
+        start.append(np.linalg.norm(obs["achieved_goal"] - obs["desired_goal"]))  # [m] box to goal at reset
+    limit = int(env.spec.max_episode_steps)  # type: ignore[union-attr]
+    n_act = env.action_space.shape[0]  # type: ignore[index]
+    env.close()
+    r = ev.evaluate_policy(PNP, lambda obs: np.zeros(n_act), episodes=2, seed=0)
+    assert r.success_rate == 0.0 and r.success_any_rate == 0.0 and r.steps_to_success["n"] == 0
+    assert r.success_rate_ci95 == ev.wilson_interval(0, 2)
+    assert r.return_mean == -limit  # sparse: -1 on every step
+    # the box stays where it was put: the final distance is the distance at reset
+    for e, d0 in zip(r.episode_results, start, strict=True):
+        assert e.steps == limit and e.final_distance == pytest.approx(d0, abs=2e-3)
+
+
+def _markdown_numbers(md: str) -> dict[str, list[float]]:
+    """``| metric | value |`` rows of the Markdown: metric -> the numbers in its value cell."""
+    rows = {}
+    for line in md.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split(" | ")]
+        if len(cells) == 2 and not line.startswith("|---"):
+            value = cells[1].split("(of")[0].replace("95% CI", "")  # no limit, no "95"
+            value = re.sub(r"(?<=\d)-(?=\d)", " ", value)  # "0.300-0.900": two numbers, not a negative one
+            rows[cells[0]] = [float(x) for x in re.findall(r"-?\d+(?:\.\d+)?", value)]
+    return rows
+
+
+def test_json_and_markdown_carry_the_same_numbers(tmp_path: Path) -> None:
+    # 20 steps on reach, leaving the goal in every other episode: success at the end 1/6 .. 3/6,
+    # at some step more; every number differs from the others
+    policy = LeaveAfterSuccess(REACH, leave=lambda episode: episode % 2 == 1)
+    r = ev.evaluate_policy(REACH, policy, episodes=6, seed=0, max_episode_steps=20)
+    assert 0 < r.success_rate < r.success_any_rate < 1
+    json_path, md_path = ev.write_results(r, tmp_path / "r.json")
+    d = json.loads(json_path.read_text())
+    md = md_path.read_text() if md_path else ""
+    rows = _markdown_numbers(md)
+    assert rows["success at the end"] == pytest.approx([d["success_rate"], *d["success_rate_ci95"]], abs=5e-4)
+    assert rows["success at any step"] == pytest.approx([d["success_any_rate"], *d["success_any_rate_ci95"]], abs=5e-4)
+    s = d["steps_to_success"]
+    assert rows["steps to success: mean / median / p95"] == pytest.approx([s["mean"], s["median"], s["p95"]], abs=0.05)
+    f = d["final_distance"]
+    assert rows["final distance [m]: mean / median / p95"] == pytest.approx(
+        [f["mean"], f["median"], f["p95"]], abs=5e-5
+    )
+    t = d["tcp_path_length"]
+    assert rows["tcp path length [m]: mean / median"] == pytest.approx([t["mean"], t["median"]], abs=5e-4)
+    assert rows["mean \\|action\\|"] == pytest.approx([d["action_abs_mean"]], abs=5e-4)
+    assert rows["mean return"] == pytest.approx([d["return_mean"]], abs=5e-3)
+    pct = d["steps_to_success_distribution"]["percentiles"]
+    assert f"| steps | {' | '.join(f'{v:.0f}' for v in pct.values())} |" in md
+    assert rows["action smoothness (mean \\|a_t - a_t-1\\|)"] == pytest.approx([d["action_smoothness"]], abs=5e-4)
+    hist = d["steps_to_success_distribution"]["histogram"]["counts"]
+    assert f"| episodes | {' | '.join(str(c) for c in hist)} |" in md
+    # and both agree with the episodes themselves
+    eps = d["episode_results"]
+    assert d["success_rate"] == np.mean([e["success_end"] for e in eps])
+    assert s["mean"] == pytest.approx(np.mean([e["steps_to_success"] for e in eps if e["steps_to_success"]]))
+
+
 def test_markdown(scripted_reach: ev.EvalResult) -> None:
     md = scripted_reach.to_markdown()
     assert md.startswith(f"### {REACH} (ee)")
@@ -223,38 +373,104 @@ def test_library_rejects_bad_arguments(tmp_path: Path) -> None:
         ev.evaluate_policy(REACH, 42, episodes=1)
     with pytest.raises(GantryValueError, match="contradicts"):
         ev.evaluate_policy(REACH, "scripted", episodes=1, control_type="ee", env_kwargs={"control_type": "joints"})
-    with pytest.raises(GantryAssetError, match="not found"):
-        ev.evaluate_policy(REACH, tmp_path / "missing.zip", episodes=1)
+    # model files are train.sb3io's business: the library says so instead of loading them
+    for path in (tmp_path / "policy.zip", str(tmp_path / "policy.zip")):
+        with pytest.raises(GantryValueError, match="load_sb3_model"):
+            ev.evaluate_policy(REACH, path, episodes=1)
+    with pytest.raises(GantryValueError, match="unknown camera 'top'; the model's cameras: "):
+        ev.evaluate_policy(REACH, "scripted", episodes=1, video=tmp_path / "v.gif", video_camera="top")
+    assert not list(tmp_path.iterdir())
 
 
-def test_write_atomic_leaves_no_temp_files(tmp_path: Path) -> None:
+def test_write_results_leaves_no_temp_files(tmp_path: Path) -> None:
     out = tmp_path / "sub" / "r.json"
-    ev.write_atomic(out, "{}")
-    ev.write_atomic(out, '{"a": 1}')
+    write_atomic(out, "{}")
+    write_atomic(out, '{"a": 1}')
     assert json.loads(out.read_text()) == {"a": 1}
     assert sorted(p.name for p in out.parent.iterdir()) == ["r.json"]
-    assert (out.stat().st_mode & 0o777) == ev.FILE_MODE
+    assert (out.stat().st_mode & 0o777) == FILE_MODE
+
+
+# --------------------------------------------------------------------------------------------------
+# video cameras
+# --------------------------------------------------------------------------------------------------
+VIDEO_SIZE, VIDEO_SEED = (64, 48), 5  # [px] (width, height); the first episode's seed
+
+
+@pytest.fixture(scope="module")
+def reset_frames() -> dict[str, np.ndarray]:
+    """PNP after reset(seed=VIDEO_SEED) seen from each camera, rendered with MuJoCo's own renderer."""
+    import mujoco
+
+    env = gym.make(PNP)
+    env.reset(seed=VIDEO_SEED)
+    u = env.unwrapped
+    frames = {}
+    with mujoco.Renderer(u.model, VIDEO_SIZE[1], VIDEO_SIZE[0]) as renderer:  # type: ignore[attr-defined]
+        for camera in (CAMERA_FOLLOW, CAMERA_OVERVIEW):
+            renderer.update_scene(u.data, camera=camera)  # type: ignore[attr-defined]
+            frames[camera] = np.asarray(renderer.render(), dtype=np.float64)  # (H, W, 3)
+    env.close()
+    assert np.abs(frames[CAMERA_FOLLOW] - frames[CAMERA_OVERVIEW]).mean() > 20  # two different pictures
+    return frames
+
+
+def assert_seen_from(video: str | Path, camera: str, reset_frames: dict[str, np.ndarray]) -> None:
+    """The video's first frame is ``camera``'s picture (up to the codec's losses), not another camera's."""
+    import imageio.v2 as imageio
+
+    first = np.asarray(imageio.mimread(video)[0][..., :3], dtype=np.float64)
+    assert first.shape == reset_frames[camera].shape
+    err = {c: float(np.abs(first - f).mean()) for c, f in reset_frames.items()}  # mean |difference|, of 255
+    assert all(err[camera] < 0.3 * e for c, e in err.items() if c != camera), (camera, err)
+
+
+def test_video_is_seen_from_the_follow_camera_by_default(tmp_path: Path, reset_frames: dict[str, np.ndarray]) -> None:
+    env = gym.make(PNP)
+    assert {CAMERA_FOLLOW, CAMERA_OVERVIEW} <= set(ev.camera_names(env))
+    env.close()
+    r = ev.evaluate_policy(PNP, "scripted", episodes=1, seed=VIDEO_SEED, max_episode_steps=1,
+                           video=tmp_path / "v.mp4", video_size=VIDEO_SIZE)  # fmt: skip
+    assert r.video is not None
+    assert_seen_from(r.video, CAMERA_FOLLOW, reset_frames)
+    # --camera overview: test_cli_end_to_end_json_markdown_video
 
 
 # --------------------------------------------------------------------------------------------------
 # SB3 models
 # --------------------------------------------------------------------------------------------------
 def test_detect_algorithm_from_real_zips(models: dict[str, Path]) -> None:
-    assert ev.detect_algorithm(ev.read_sb3_data(models["sac_joints"])) == ("sac",)
-    assert ev.detect_algorithm(ev.read_sb3_data(models["ppo_joints"])) == ("ppo",)
-    assert ev.detect_algorithm(ev.read_sb3_data(models["tqc_ee"])) == ("tqc",)
-    assert ev.detect_algorithm({"policy_class": {"__module__": "somewhere.else"}}) == ()
+    assert sb3io.detect_algorithm(sb3io.read_sb3_data(models["sac_joints"])) == "sac"
+    assert sb3io.detect_algorithm(sb3io.read_sb3_data(models["ppo_joints"])) == "ppo"
+    assert sb3io.detect_algorithm(sb3io.read_sb3_data(models["tqc_ee"])) == "tqc"
+    assert sb3io.detect_algorithm({"policy_class": {"__module__": "somewhere.else"}}) is None
+    assert sb3io.detect_algorithm({"policy_class": {"__module__": "stable_baselines3.td3.policies"}}) == "td3"
+    # A2C shares PPO's policy class and saves no clip_range
+    assert sb3io.detect_algorithm({"policy_class": {"__module__": "stable_baselines3.common.policies"}}) is None
 
 
-def test_load_sb3_model(models: dict[str, Path]) -> None:
-    model, algo = ev.load_sb3_model(models["tqc_ee"])
+def test_load_sb3_model(models: dict[str, Path], tmp_path: Path) -> None:
+    model, algo = sb3io.load_sb3_model(models["tqc_ee"])
     assert algo == "tqc" and type(model).__name__ == "TQC"
-    model, algo = ev.load_sb3_model(str(models["sac_joints"])[: -len(".zip")])  # SB3 style: no suffix
-    assert algo == "sac"
+    model, algo = sb3io.load_sb3_model(str(models["sac_joints"])[: -len(".zip")])  # SB3 style: no suffix
+    assert algo == "sac" and type(model) is sb3io.algo_class("sac")
     with pytest.raises(GantryValueError, match="holds a PPO model, not SAC"):
-        ev.load_sb3_model(models["ppo_joints"], algo="sac")
-    with pytest.raises(GantryValueError, match="unknown algorithm"):
-        ev.load_sb3_model(models["ppo_joints"], algo="dreamer")
+        sb3io.load_sb3_model(models["ppo_joints"], algo="sac")
+    with pytest.raises(GantryValueError, match="unknown algorithm 'dreamer'; valid: ppo, sac, tqc"):
+        sb3io.load_sb3_model(models["ppo_joints"], algo="dreamer")
+    td3 = tmp_path / "td3.zip"
+    with zipfile.ZipFile(td3, "w") as z:
+        z.writestr("data", json.dumps({"policy_class": {"__module__": "stable_baselines3.td3.policies"}}))
+    with pytest.raises(GantryValueError, match="holds a TD3 model; supported: ppo, sac, tqc"):
+        sb3io.load_sb3_model(td3, algo="sac")
+    unknown = tmp_path / "unknown.zip"
+    with zipfile.ZipFile(unknown, "w") as z:
+        z.writestr("data", json.dumps({"policy_class": {"__module__": "my.policies"}}))
+    with pytest.raises(GantryValueError, match="cannot tell the algorithm"):
+        sb3io.load_sb3_model(unknown)
+    # a loaded model evaluates as any predict() object
+    r = ev.evaluate_policy(REACH, model, episodes=1, seed=0, control_type="joints", max_episode_steps=3)
+    assert r.policy == "SAC" and r.episode_results[0].steps == 3
 
 
 def test_cli_evaluates_a_model_with_its_sidecar(models: dict[str, Path], tmp_path: Path, capsys) -> None:
@@ -284,11 +500,12 @@ def _run_cli(*args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
-def test_cli_end_to_end_json_markdown_video(tmp_path: Path) -> None:
+def test_cli_end_to_end_json_markdown_video(tmp_path: Path, reset_frames: dict[str, np.ndarray]) -> None:
     out, video = tmp_path / "res" / "scripted.json", tmp_path / "first.mp4"
     p = _run_cli(
-        "--env", PNP, "--policy", "scripted", "--episodes", "3", "--seed", "5", "--control-type", "joints",
-        "--max-steps", "6", "--video", str(video), "--video-size", "64x48", "--out", str(out),
+        "--env", PNP, "--policy", "scripted", "--episodes", "3", "--seed", str(VIDEO_SEED), "--control-type", "joints",
+        "--max-steps", "6", "--video", str(video), "--video-size", "x".join(map(str, VIDEO_SIZE)), "--out", str(out),
+        "--camera", CAMERA_OVERVIEW,
     )  # fmt: skip
     assert p.returncode == 0, p.stderr
     d = json.loads(out.read_text())
@@ -312,6 +529,7 @@ def test_cli_end_to_end_json_markdown_video(tmp_path: Path) -> None:
 
         frames = imageio.mimread(written)
         assert len(frames) == 7 and frames[0].shape[:2] == (48, 64)
+    assert_seen_from(written, CAMERA_OVERVIEW, reset_frames)
     assert sorted(p.name for p in tmp_path.rglob("*") if p.is_file()) == sorted(
         ["scripted.json", "scripted.md", written.name]
     )
@@ -350,6 +568,7 @@ def _corrupt_zips(d: Path) -> dict[str, Path]:
         ("sidecar_conflict", "contradicts"),
         ("algo_conflict", "holds a PPO model, not TQC"),
         ("bad_video_size", "--video-size"),
+        ("bad_camera", "unknown camera 'ceiling'; the model's cameras: "),
     ],
 )
 def test_cli_errors(case: str, message: str, models: dict[str, Path], tmp_path: Path, capsys) -> None:
@@ -381,11 +600,17 @@ def test_cli_errors(case: str, message: str, models: dict[str, Path], tmp_path: 
         args += ["--policy", str(models["ppo_joints"]), "--control-type", "joints", "--algo", "tqc"]
     elif case == "bad_video_size":
         args += ["--policy", "scripted", "--video-size", "big"]
+    elif case == "bad_camera":
+        args += ["--policy", "scripted", "--camera", "ceiling"]
     rc = cli.main(args)
     err = capsys.readouterr().err
     assert rc == 1
     assert err.count("\n") == 1 and err.startswith("python -m train.evaluate: error: "), err
     assert message in err
+    if case == "bad_camera":  # the message lists the model's cameras
+        env = gym.make(REACH)
+        assert err.strip().endswith(", ".join(ev.camera_names(env))) and CAMERA_FOLLOW in err
+        env.close()
     assert not outdir.exists()
 
 

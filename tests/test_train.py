@@ -1,25 +1,34 @@
-"""Smoke tests of train.train (tiny nets, a few hundred steps): train, save, load, resume, evaluate,
-the teacher options, and the one-line errors on bad input."""
+"""train.train with tiny nets and a few hundred steps: train, save, load, resume, evaluate, the
+teacher options, and the one-line errors on bad input.
+
+Stable-Baselines3 and sb3-contrib are installed with the ``train`` extra (``make test``): without
+them these tests fail, they do not skip.
+"""
 
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
+import sb3_contrib  # noqa: F401  (TQC)
+import stable_baselines3  # noqa: F401
+from stable_baselines3.common.save_util import load_from_pkl
 
-pytest.importorskip("stable_baselines3")
-pytest.importorskip("sb3_contrib")
-
-from train import train as T  # noqa: E402
+from gantry_env.evaluation import evaluate_policy
+from train import sb3io
+from train import train as T
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["--hp", "policy_kwargs={net_arch: [16]}", "--eval-episodes", "1", "--test-episodes", "1", "--no-progress"]
 OFF_POLICY_TINY = ["--hp", "learning_starts=210", "--hp", "batch_size=32", "--hp", "buffer_size=2000"]
 PPO_TINY = ["--hp", "n_steps=64", "--hp", "batch_size=64", "--hp", "n_epochs=1", "--hp", "n_envs=2"]
+PPO_ROLLOUT = 64 * 2  # env steps per PPO rollout (n_steps x n_envs)
 TEACHER_TINY = [
     "--teacher-opt", "demo_episodes=2", "--teacher-opt", "bc_updates=20", "--teacher-opt", "dagger_iterations=1",
     "--teacher-opt", "dagger_episodes=1", "--teacher-opt", "dagger_updates=10",
@@ -30,6 +39,26 @@ def _args(algo: str, env: str, steps: int, out: Path, *extra: str) -> list[str]:
     tiny = TINY + (PPO_TINY if algo == "ppo" else OFF_POLICY_TINY)
     return ["--algo", algo, "--env", env, "--timesteps", str(steps), "--out", str(out), "--eval-freq", "10000",
             "--checkpoint-freq", "150", *tiny, *extra]  # fmt: skip
+
+
+def _count_training_steps(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """counts[0]: env steps taken on the training env (not the evaluation envs) since it was reset to 0."""
+    counts = [0]
+    make_env = T.Run.make_env
+
+    def counting_make_env(self: T.Run) -> object:
+        venv = make_env(self)
+        step_wait = venv.step_wait
+
+        def counting_step_wait() -> object:
+            counts[0] += venv.num_envs
+            return step_wait()
+
+        venv.step_wait = counting_step_wait
+        return venv
+
+    monkeypatch.setattr(T.Run, "make_env", counting_make_env)
+    return counts
 
 
 @pytest.mark.parametrize(
@@ -43,37 +72,58 @@ def _args(algo: str, env: str, steps: int, out: Path, *extra: str) -> list[str]:
         ("ppo", "GantryPickAndPlaceDense-v0"),
     ],
 )
-def test_train_save_load_resume(tmp_path: Path, algo: str, env_id: str) -> None:
-    out = tmp_path / "run"
+def test_train_save_load_resume(tmp_path: Path, algo: str, env_id: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    out, ckpt = tmp_path / "run", tmp_path / "run" / "checkpoints"
+    steps = _count_training_steps(monkeypatch)
     assert T.main(_args(algo, env_id, 300, out)) == 0
     meta = json.loads((out / "policy.json").read_text())
     assert meta["env_id"] == env_id and meta["control_type"] == "ee" and meta["algo"] == algo
-    assert meta["env_steps_used"] >= 300
-    assert 0.0 <= meta["evaluation"]["success_rate"] <= 1.0
-    state = json.loads((out / "checkpoints" / "state.json").read_text())
-    assert (out / "checkpoints" / state["model"]).exists()
-    if algo != "ppo":
-        assert (out / "checkpoints" / state["replay_buffer"]).exists()
-    # the saved policy loads and acts alone
+    state = json.loads((ckpt / "state.json").read_text())
+    n1 = state["num_timesteps"]
+    assert meta["env_steps_used"] == n1 == steps[0] >= 300  # PPO: whole rollouts of n_steps x n_envs
+    off_policy = algo != "ppo"
+    if off_policy:
+        assert n1 == 300
+    assert (ckpt / state["model"]).exists()
+    # the saved policy loads and acts alone (no env: HER is not in policy.zip)
     cls = T.algo_class(algo)
     model = cls.load(out / "policy.zip", device="cpu")
-    import gymnasium as gym
-
+    assert type(model) is sb3io.algo_class(algo)
     env = gym.make(env_id)
     obs, _ = env.reset(seed=0)
     a, _ = model.predict(obs, deterministic=True)
     assert a.shape == env.action_space.shape and np.all(np.abs(a) <= 1.0 + 1e-6)
-    # resume continues the step count (and the replay buffer)
-    n_before = state["num_timesteps"]
+    env.close()
+    # policy.json's held-out evaluation is that of policy.zip on seeds 10000.. (here 1 episode)
+    again = evaluate_policy(env_id, model, episodes=1, seed=T.TEST_SEED0, control_type="ee")
+    assert meta["evaluation"]["seeds"] == [T.TEST_SEED0, T.TEST_SEED0]
+    assert meta["evaluation"]["success_rate"] == again.success_rate
+    assert meta["evaluation"]["final_distance"] == pytest.approx(again.final_distance["mean"], abs=1e-9)
+    rb1 = None
+    if off_policy:  # kept aside: the resumed run's checkpoint replaces it
+        rb1 = tmp_path / "replay_buffer_first.pkl"
+        shutil.copy(ckpt / state["replay_buffer"], rb1)
+
+    # resume: only the missing steps, on the same model and replay buffer
+    steps[0] = 0
     assert T.main(_args(algo, env_id, 500, out, "--resume")) == 0
-    state2 = json.loads((out / "checkpoints" / "state.json").read_text())
-    assert state2["num_timesteps"] >= 500 > n_before
-    if algo != "ppo":
-        model2 = cls.load(
-            out / "checkpoints" / state2["model"], env=gym.make(env_id), device="cpu"
-        )  # HER needs the env
-        model2.load_replay_buffer(out / "checkpoints" / state2["replay_buffer"])
-        assert model2.replay_buffer.size() * model2.replay_buffer.n_envs >= 400  # old + new transitions
+    state2 = json.loads((ckpt / "state.json").read_text())
+    n2 = state2["num_timesteps"]
+    assert json.loads((out / "policy.json").read_text())["env_steps_used"] == n2
+    assert steps[0] == n2 - n1 > 0  # the second process took the missing steps only
+    if off_policy:
+        assert n2 == 500  # the total asked, exactly
+        assert rb1 is not None
+        before, after = load_from_pkl(rb1), load_from_pkl(ckpt / state2["replay_buffer"])
+        assert before.pos == n1 and after.pos == n2 and not after.full  # (buffer_size, n_envs=1, ...)
+        for key in before.observations:  # the first run's transitions, unchanged, then the new ones
+            np.testing.assert_array_equal(after.observations[key][:n1], before.observations[key][:n1])
+            np.testing.assert_array_equal(after.next_observations[key][:n1], before.next_observations[key][:n1])
+        np.testing.assert_array_equal(after.actions[:n1], before.actions[:n1])
+        np.testing.assert_array_equal(after.rewards[:n1], before.rewards[:n1])
+        assert np.any(after.actions[n1:n2] != 0)
+    else:
+        assert 500 <= n2 < 500 + PPO_ROLLOUT
 
 
 @pytest.mark.parametrize("mode", ["demos", "bc", "dagger"])
@@ -89,7 +139,6 @@ def test_teacher_tiny_budget(tmp_path: Path, mode: str) -> None:
 
 def test_bc_learns_the_teacher_on_reach(tmp_path: Path) -> None:
     """BC must actually fit the teacher: the cloned actor's error on teacher labels drops a lot."""
-    import gymnasium as gym
     from stable_baselines3 import SAC, HerReplayBuffer
 
     from train import teacher

@@ -15,16 +15,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from pathlib import Path
 from typing import Any
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from gantry_env.evaluation import evaluate_policy, load_sb3_model, write_atomic  # noqa: E402
+from gantry_env.evaluation import evaluate_policy
+from gantry_env.fileio import savefig_atomic, write_atomic, write_json_atomic
+from train.sb3io import load_sb3_model
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -150,9 +149,7 @@ def _guess_env(d: Path) -> str:
 
 
 def _save_fig(fig: Any, path: Path) -> None:
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
-    os.replace(tmp, path)
+    savefig_atomic(fig, path, dpi=110)
     import matplotlib.pyplot as plt
 
     plt.close(fig)
@@ -196,12 +193,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{env_id} {d.name}: {r.success_rate:.3f}", flush=True)
     md = markdown(rows, args.episodes, args.seed)
     write_atomic(out / "comparison.md", md)
-    write_atomic(out / "comparison.json", json.dumps(rows, indent=2))
+    write_json_atomic(out / "comparison.json", rows)
     bar_chart(rows, out / "success.png")
     curves(runs, out / "curves.png", extra_dirs=[x for x in runs_dir.iterdir() if x.is_dir()])
     results = {"episodes": args.episodes, "seeds": [args.seed, args.seed + args.episodes - 1], "rows": rows}
-    Path(args.results).parent.mkdir(parents=True, exist_ok=True)
-    write_atomic(args.results, json.dumps(results, indent=2))
+    write_json_atomic(args.results, results)
     print(md)
     return 0
 

@@ -2,29 +2,31 @@
 
     python -m train.evaluate --env GantryPickAndPlace-v0 --policy scripted --episodes 100 --seed 0 \\
         --out results/scripted_pnp.json
-    python -m train.evaluate --policy runs/sac_reach/best_model.zip --episodes 100 --out eval.json \\
-        --video eval.mp4
+    python -m train.evaluate --policy runs/reach_sac_her/policy.zip --episodes 100 --out eval.json \\
+        --video eval.mp4 [--camera overview]
 
-``--policy PATH``: the algorithm is read from the zip (else ``--algo``, else the sidecar's ``algo``);
+``--policy PATH``: a Stable-Baselines3 zip, loaded with :func:`train.sb3io.load_sb3_model`; the
+algorithm is read from the zip (else ``--algo``, else the sidecar's ``algo``);
 the env id, its ``env_kwargs`` and the control type from the sidecar ``PATH`` with suffix ``.json``
 (``policy.json`` beside ``policy.zip``, written by ``train.train``) if it is there, else ``--env`` /
-``--control-type`` (default ee). Episode i starts from ``reset(seed=S + i)``.
+``--control-type`` (default ee). Episode i starts from ``reset(seed=S + i)``. ``--video`` is seen
+from the model's ``follow`` camera (on the crab, looking at the gripper) unless ``--camera`` names
+another one (``overview``: the fixed view of the whole gantry).
 Writes ``--out`` (JSON) and the Markdown table beside it (``.md``), both atomically, and prints the
-table. Bad input (unknown env id, missing or corrupt model, spaces that do not match the env): one
-line on stderr, exit code 1 (2 for bad command-line syntax), no output file.
+table. Bad input (unknown env id, missing or corrupt model, spaces that do not match the env, an
+unknown camera): one line on stderr, exit code 1 (2 for bad command-line syntax), no output file.
+Headless rendering: ``import gantry_env`` picks the GL backend (:mod:`gantry_env.rendering`).
 """
 
 from __future__ import annotations
 
-import os
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NoReturn
 
-os.environ.setdefault("MUJOCO_GL", "egl")  # headless, before anything imports mujoco
-
-import argparse  # noqa: E402
-import sys  # noqa: E402
-from collections.abc import Sequence  # noqa: E402
-from pathlib import Path  # noqa: E402
-from typing import NoReturn  # noqa: E402
+from gantry_env.model.constants import CAMERA_FOLLOW
 
 PROG = "python -m train.evaluate"
 PROGRESS_MIN_EPISODES = 20  # a progress bar from this many episodes on
@@ -50,9 +52,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--algo",
         default=None,
-        help="SB3 algorithm of the model where the zip does not tell (sac, tqc, ppo, ...)",
+        help="SB3 algorithm of the model where the zip does not tell (ppo, sac, tqc)",
     )
     p.add_argument("--video", default=None, metavar="FILE", help="MP4 of the first episode (GIF without ffmpeg)")
+    p.add_argument(
+        "--camera",
+        default=CAMERA_FOLLOW,
+        metavar="NAME",
+        help=f"camera of the video (default {CAMERA_FOLLOW}: on the crab, looking at the gripper; overview: fixed)",
+    )
     p.add_argument("--video-size", default="480x480", metavar="WxH", help="video frame size (default 480x480)")
     p.add_argument("--max-steps", type=int, default=None, help="override the registered episode limit")
     p.add_argument("--out", default=None, metavar="FILE.json", help="results JSON (and FILE.md beside it)")
@@ -77,15 +85,16 @@ def _video_size(text: str) -> tuple[int, int]:
 def run(args: argparse.Namespace) -> int:
     from gantry_env import evaluation as ev
     from gantry_env.errors import GantryValueError
+    from train import sb3io
 
     control_type = args.control_type
     env_id = args.env
     algo = args.algo
     env_kwargs: dict[str, object] = {}
-    policy: str | Path = args.policy
+    path: Path | None = None
     if args.policy != "scripted":
-        path = ev.resolve_model_path(args.policy)  # GantryAssetError if missing
-        side = ev.read_sidecar(path)
+        path = sb3io.resolve_model_path(args.policy)  # GantryAssetError if missing
+        side = sb3io.read_sidecar(path)
         side_ct = side.get("control_type")
         if side_ct is not None and control_type is not None and side_ct != control_type:
             side_path = path.with_suffix(".json")
@@ -96,7 +105,6 @@ def run(args: argparse.Namespace) -> int:
             env_id = side_env
             env_kwargs = {k: v for k, v in (side.get("env_kwargs") or {}).items() if k != "control_type"}
         algo = algo or side.get("algo")
-        policy = path
     if env_id is None:
         raise GantryValueError("--env is required (no sidecar JSON beside the model gives env_id)")
     ev.check_env_id(env_id)
@@ -104,6 +112,12 @@ def run(args: argparse.Namespace) -> int:
         raise GantryValueError(f"--episodes must be >= 1; got {args.episodes}")
     if args.out is not None and Path(args.out).suffix.lower() == ".md":
         raise GantryValueError(f"--out is the JSON file (the .md goes beside it); got {args.out!r}")
+    video_size = _video_size(args.video_size)
+    policy: Any = "scripted"
+    name = "scripted"
+    if path is not None:
+        policy, algo_name = sb3io.load_sb3_model(path, algo)
+        name = f"{path} ({algo_name})"
     result = ev.evaluate_policy(
         env_id,
         policy,
@@ -111,12 +125,13 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         control_type=control_type or "ee",
         video=args.video,
-        algo=algo,
         env_kwargs=env_kwargs,
         max_episode_steps=args.max_steps,
-        video_size=_video_size(args.video_size),
+        video_size=video_size,
+        video_camera=args.camera,
         progress=not args.quiet and args.episodes >= PROGRESS_MIN_EPISODES,
         keep_episodes=not args.no_episodes,
+        policy_name=name,
     )
     if args.out is not None:
         json_path, md_path = ev.write_results(result, args.out)

@@ -6,24 +6,21 @@
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+import gymnasium as gym
+import numpy as np
 
-import gymnasium as gym  # noqa: E402
-import numpy as np  # noqa: E402
-
-import gantry_env  # noqa: E402,F401
-from gantry_env.policies import make_scripted_policy  # noqa: E402
+import gantry_env  # noqa: F401  (registers the ids; headless GL backend before mujoco is imported)
+from gantry_env.fileio import atomic_path
+from gantry_env.policies import make_scripted_policy
 
 
 def _save_png(img: np.ndarray, path: Path) -> Path:
     import imageio.v3 as iio
 
-    tmp = path.with_name(path.stem + ".tmp.png")
-    iio.imwrite(tmp, img)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        iio.imwrite(tmp, img)
     return path
 
 

@@ -1,6 +1,6 @@
 """Learning from the scripted teacher: demonstrations, behaviour cloning (BC) and DAgger.
 
-The scripted Jacobian-IK controller (:func:`gantry_env.scripted.make_scripted_policy`) is stateless,
+The scripted Jacobian-IK controller (:func:`gantry_env.policies.make_scripted_policy`) is stateless,
 so it can label ANY state a student visits with the action it would take there. This module:
 
 - :func:`rollout` runs episodes with a mixture of student and teacher (``beta`` = probability of
@@ -16,6 +16,7 @@ Every env step taken here counts against the training budget (``Transitions.n_st
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -23,6 +24,7 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 
+from gantry_env.fileio import atomic_path
 from gantry_env.policies import make_scripted_policy
 
 OBS_KEYS = ("observation", "achieved_goal", "desired_goal")
@@ -60,19 +62,16 @@ class Transitions:
             successes=self.successes + other.successes,
         )
 
-    def save(self, path: str) -> None:
+    def save(self, path: str | os.PathLike[str]) -> None:
         arrays = {f"obs_{k}": v for k, v in self.obs.items()}
         arrays |= {f"next_obs_{k}": v for k, v in self.next_obs.items()}
         arrays |= {"actions": self.actions, "labels": self.labels, "rewards": self.rewards, "ends": self.ends}
         arrays["successes"] = np.asarray(self.successes)
-        tmp = path + ".tmp.npz"
-        np.savez(tmp, **arrays)
-        import os
-
-        os.replace(tmp, path)
+        with atomic_path(path) as tmp, open(tmp, "wb") as f:  # a file object: np.savez adds no suffix
+            np.savez(f, **arrays)
 
     @classmethod
-    def load(cls, path: str) -> Transitions:
+    def load(cls, path: str | os.PathLike[str]) -> Transitions:
         d = np.load(path)
         return cls(
             obs={k: d[f"obs_{k}"] for k in OBS_KEYS},

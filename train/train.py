@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import inspect
 import json
-import os
 import shlex
 import sys
 import time
@@ -30,8 +29,13 @@ from typing import Any
 import numpy as np
 import yaml
 
+import gantry_env  # registers the ids (and picks the headless GL backend before mujoco is imported)
+from gantry_env.errors import GantryError
+from gantry_env.fileio import atomic_path, write_json_atomic
+from train.sb3io import ALGORITHMS, load_sb3_model
+from train.sb3io import algo_class as _sb3_class
+
 HP_DIR = Path(__file__).parent / "hyperparams"
-ALGO_NAMES = ("ppo", "sac", "tqc")
 TEACHER_MODES = ("none", "demos", "bc", "dagger")
 #: keys of a YAML entry that are not constructor arguments of the algorithm
 SPECIAL_KEYS = ("policy", "env_kwargs", "n_envs", "teacher")
@@ -60,23 +64,16 @@ class TrainError(Exception):
 
 
 def algo_class(name: str) -> type:
-    if name not in ALGO_NAMES:
-        raise TrainError(f"unknown --algo {name!r}; valid: {', '.join(ALGO_NAMES)}")
-    if name == "tqc":
-        from sb3_contrib import TQC
-
-        return TQC
-    import stable_baselines3 as sb3
-
-    return {"ppo": sb3.PPO, "sac": sb3.SAC}[name]
+    """The SB3 class of ``--algo name`` (:data:`train.sb3io.ALGORITHMS`)."""
+    if name not in ALGORITHMS:
+        raise TrainError(f"unknown --algo {name!r}; valid: {', '.join(ALGORITHMS)}")
+    return _sb3_class(name)
 
 
 def load_hyperparams(
     algo: str, env_id: str, overrides: list[str] | None = None, path: Path | None = None
 ) -> dict[str, Any]:
     """The YAML entry for ``env_id`` (with ``--hp`` overrides), checked against the algorithm's signature."""
-    import gantry_env
-
     if env_id not in gantry_env.ENV_IDS:
         raise TrainError(f"unknown --env {env_id!r}; valid: {', '.join(gantry_env.ENV_IDS)}")
     cls = algo_class(algo)
@@ -108,23 +105,11 @@ def load_hyperparams(
     return hp
 
 
-def _write_json(path: Path, obj: Any) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w") as f:
-        json.dump(obj, f, indent=2)
-    os.replace(tmp, path)
-
-
 # --- evaluation ---------------------------------------------------------------------------------
 def evaluate(model: Any, env_id: str, env_kwargs: dict[str, Any], n_episodes: int, seed0: int) -> dict[str, float]:
-    """Success rate etc. of a policy (``predict``) on seeds seed0..seed0+n-1 (deterministic actions).
+    """Success rate etc. of a policy (``predict``) on seeds seed0..seed0+n-1 (deterministic actions)."""
+    from gantry_env.evaluation import evaluate_policy
 
-    Uses ``gantry_env.evaluation.evaluate_policy`` when it is there, else an equivalent loop here.
-    """
-    try:
-        from gantry_env.evaluation import evaluate_policy  # the shared evaluation tool
-    except ImportError:  # pragma: no cover - the tool is part of the package
-        return evaluate_loop(model, env_id, env_kwargs, n_episodes, seed0)
     kw = dict(env_kwargs)
     ct = kw.pop("control_type", "ee")
     r = evaluate_policy(
@@ -149,49 +134,6 @@ def flat_result(r: Any) -> dict[str, float]:
         "path_length": num(r.tcp_path_length.get("mean")),
         "action_change": float(r.action_smoothness),
         "n_episodes": float(r.episodes),
-    }
-
-
-def evaluate_loop(model: Any, env_id: str, env_kwargs: dict[str, Any], n_episodes: int, seed0: int) -> dict[str, float]:
-    """Fallback evaluation: success at the last step, first step of success, final distance, path, jerk."""
-    import gymnasium as gym
-
-    import gantry_env  # noqa: F401
-
-    env = gym.make(env_id, **env_kwargs)
-    succ, first, dist, path, smooth = [], [], [], [], []
-    for i in range(n_episodes):
-        obs, _ = env.reset(seed=seed0 + i)
-        f, length, prev_a, da = None, 0.0, None, []
-        p_prev = obs["observation"][16:19].copy()  # tcp position, OBS_SLICES["tcp_pos"]
-        for t in range(env.spec.max_episode_steps):
-            a, _ = model.predict(obs, deterministic=True)
-            a = np.asarray(a, dtype=np.float32).reshape(env.action_space.shape)
-            obs, _, term, trunc, info = env.step(a)
-            p = obs["observation"][16:19]
-            length += float(np.linalg.norm(p - p_prev))
-            p_prev = p.copy()
-            if prev_a is not None:
-                da.append(float(np.linalg.norm(a - prev_a)))
-            prev_a = a
-            if info["is_success"] and f is None:
-                f = t + 1
-            if term or trunc:
-                break
-        succ.append(float(info["is_success"]))
-        first.append(f)
-        dist.append(float(info["distance"]))
-        path.append(length)
-        smooth.append(float(np.mean(da)) if da else 0.0)
-    env.close()
-    firsts = [x for x in first if x is not None]
-    return {
-        "success_rate": float(np.mean(succ)),
-        "steps_to_success": float(np.median(firsts)) if firsts else float("nan"),
-        "final_distance": float(np.mean(dist)),
-        "path_length": float(np.mean(path)),
-        "action_change": float(np.mean(smooth)),
-        "n_episodes": float(n_episodes),
     }
 
 
@@ -272,8 +214,6 @@ class Run:
         import gymnasium as gym
         from stable_baselines3.common.env_util import make_vec_env
 
-        import gantry_env  # noqa: F401
-
         if self.args.algo == "ppo":
             return make_vec_env(self.args.env, n_envs=self.n_envs, seed=self.args.seed, env_kwargs=self.env_kwargs)
         from stable_baselines3.common.monitor import Monitor
@@ -311,43 +251,38 @@ class Run:
         res = evaluate(model, self.args.env, self.env_kwargs, self.args.eval_episodes, VALIDATION_SEED0)
         row = {"env_steps": steps, "wall_s": round(self.wall(), 1), "phase": phase, **res, **(extra or {})}
         self.curve.append(row)
-        _write_json(self.out / "curve.json", self.curve)
+        write_json_atomic(self.out / "curve.json", self.curve)
         self.state["last_eval_step"] = steps
         if phase != "rl" and res["success_rate"] >= self.best[0]:  # teacher phase: keep the best on validation
             import copy
 
             self.best = (res["success_rate"], copy.deepcopy(model.policy.state_dict()), steps)
-            self.ckpt_dir.mkdir(parents=True, exist_ok=True)
-            tmp = self.ckpt_dir / "best_model.tmp.zip"
-            model.save(tmp)
-            os.replace(tmp, self.ckpt_dir / "best_model.zip")
+            with atomic_path(self.ckpt_dir / "best_model.zip") as tmp:
+                model.save(tmp)
             self.state["best"] = {"success_rate": res["success_rate"], "env_steps": steps, "phase": phase}
-        if model.get_env() is not None or True:
-            try:
-                model.logger.record("eval/success_rate", res["success_rate"])
-                model.logger.record("eval/final_distance", res.get("final_distance", float("nan")))
-                model.logger.record("time/env_steps_total", steps)
-                model.logger.dump(steps)
-            except Exception:  # a logger not configured yet (no learn() call so far)
-                pass
+        model.logger.record("eval/success_rate", res["success_rate"])  # the logger is set in run()
+        model.logger.record("eval/final_distance", res["final_distance"])
+        model.logger.record("time/env_steps_total", steps)
+        model.logger.dump(steps)
         print(
             f"[eval] {phase} steps={steps} wall={row['wall_s']:.0f}s success={res['success_rate']:.2f} "
-            f"dist={res.get('final_distance', float('nan')):.3f} {extra or ''}",
+            f"dist={res['final_distance']:.3f} {extra or ''}",
             flush=True,
         )
         return row
 
     def checkpoint(self, model: Any, phase: str, data_path: str | None = None, **state: Any) -> None:
-        """Atomic: new files under new names, then state.json (os.replace), then remove the old ones."""
-        self.ckpt_dir.mkdir(parents=True, exist_ok=True)
+        """Atomic: new files under new names, then state.json, then remove the old ones (gantry_env.fileio)."""
         steps = int(model.num_timesteps)
         old = dict(self.state)
         name = f"model_{steps}_{phase}.zip"
-        model.save(self.ckpt_dir / name)
+        with atomic_path(self.ckpt_dir / name) as tmp:
+            model.save(tmp)
         rb_name = None
         if hasattr(model, "replay_buffer") and model.replay_buffer is not None and phase == "rl":
             rb_name = f"replay_buffer_{steps}.pkl"
-            model.save_replay_buffer(self.ckpt_dir / rb_name)
+            with atomic_path(self.ckpt_dir / rb_name) as tmp:
+                model.save_replay_buffer(tmp)
         self.state.update(
             {
                 "model": name,
@@ -360,7 +295,7 @@ class Run:
         )
         if data_path is not None:
             self.state["teacher_data"] = data_path
-        _write_json(self.state_path, self.state)
+        write_json_atomic(self.state_path, self.state)
         for key in ("model", "replay_buffer"):
             if old.get(key) and old[key] != self.state.get(key):
                 (self.ckpt_dir / old[key]).unlink(missing_ok=True)
@@ -465,7 +400,7 @@ class Run:
 
         The step count stays at what was spent: every rollout counts against the budget."""
         if self.best[1] is None and self.state.get("best") and (self.ckpt_dir / "best_model.zip").exists():
-            saved = self.cls.load(self.ckpt_dir / "best_model.zip", env=model.get_env(), device="cpu")
+            saved, _ = load_sb3_model(self.ckpt_dir / "best_model.zip", self.args.algo)
             self.best = (self.state["best"]["success_rate"], saved.policy.state_dict(), self.state["best"]["env_steps"])
         if self.best[1] is not None:
             model.policy.load_state_dict(self.best[1])
@@ -484,7 +419,7 @@ class Run:
         env = self.make_env()
         off_policy = self.args.algo in ("sac", "tqc")
         if self.args.resume:
-            model = self.cls.load(self.ckpt_dir / self.state["model"], env=env, device="cpu")
+            model, _ = load_sb3_model(self.ckpt_dir / self.state["model"], self.args.algo, env=env)
             if off_policy and self.state.get("replay_buffer"):
                 model.load_replay_buffer(self.ckpt_dir / self.state["replay_buffer"])
             print(
@@ -532,7 +467,6 @@ class Run:
     def finish(self, model: Any) -> dict[str, Any]:
         """policy.zip (no replay buffer) + policy.json with the command and a held-out evaluation."""
         path = self.out / "policy.zip"
-        tmp = self.out / "policy.tmp.zip"
         # saved with a plain DictReplayBuffer class so that ALGO.load(path) works without an env
         # (HER needs one at load time); the checkpoints keep HER for --resume
         rb_cls, rb_kw = getattr(model, "replay_buffer_class", None), getattr(model, "replay_buffer_kwargs", None)
@@ -541,11 +475,11 @@ class Run:
 
             model.replay_buffer_class, model.replay_buffer_kwargs = DictReplayBuffer, {}
         try:
-            model.save(tmp)
+            with atomic_path(path) as tmp:
+                model.save(tmp)
         finally:
             if rb_cls is not None:
                 model.replay_buffer_class, model.replay_buffer_kwargs = rb_cls, rb_kw
-        os.replace(tmp, path)
         test = evaluate(model, self.args.env, self.env_kwargs, self.args.test_episodes, TEST_SEED0)
         last = self.curve[-1] if self.curve else {}
         meta = {
@@ -565,7 +499,7 @@ class Run:
             "evaluation": {"seeds": [TEST_SEED0, TEST_SEED0 + self.args.test_episodes - 1], **test},
             "last_validation": last,
         }
-        _write_json(self.out / "policy.json", meta)
+        write_json_atomic(self.out / "policy.json", meta)
         print(
             f"[done] {path}: held-out success {test['success_rate']:.3f} ({self.args.test_episodes} seeds), "
             f"{meta['env_steps_used']} env steps, {meta['wall_s']:.0f} s",
@@ -576,7 +510,7 @@ class Run:
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m train.train", description=__doc__.split("\n")[0])
-    p.add_argument("--algo", required=True, help=f"one of {ALGO_NAMES}")
+    p.add_argument("--algo", required=True, help=f"one of {', '.join(ALGORITHMS)}")
     p.add_argument("--env", required=True, help="a gantry env id (gantry_env.ENV_IDS)")
     p.add_argument("--timesteps", type=int, required=True, help="budget: every env step, teacher's included")
     p.add_argument("--seed", type=int, default=0)
@@ -603,14 +537,9 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parse_args(argv)
     try:
-        run = Run(args, argv)
-    except TrainError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    try:
-        run.run()
-    except TrainError as e:
-        print(f"error: {e}", file=sys.stderr)
+        Run(args, argv).run()
+    except (TrainError, GantryError) as e:  # bad input, an unreadable checkpoint: one line
+        print(f"error: {' '.join(str(e).split())}", file=sys.stderr)
         return 2
     return 0
 
