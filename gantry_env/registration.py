@@ -1,4 +1,4 @@
-"""The registration table: one row (id stem, task, reward type) per environment id; ``ENV_IDS`` lists them.
+"""The registration table: one row (id stem, task, reward type, versions); ``ENV_IDS`` lists the ids.
 
 Every id is ``Gantry<stem>-v<version>`` with the task's own ``max_episode_steps``, served by
 :class:`gantry_env.envs.gantry.GantryEnv`, and wrapped (outermost) by
@@ -13,40 +13,43 @@ from typing import Any
 import gymnasium
 from gymnasium.envs.registration import WrapperSpec
 
+from gantry_env.envs.robot import ROBOT_VERSIONS, check_version, control_types
 from gantry_env.envs.tasks import REWARD_TYPES, Task, add_task
 from gantry_env.envs.tasks.pick_and_place import PickAndPlace
 from gantry_env.envs.tasks.reach import Reach
 from gantry_env.errors import GantryValueError
 
 ENTRY_POINT = "gantry_env.envs.gantry:GantryEnv"
-VERSION = 0
 CHECK_OPTIONS_WRAPPER = WrapperSpec(
     name="CheckResetOptions", entry_point="gantry_env.envs.wrappers:CheckResetOptions", kwargs={}
 )
 
-#: (id stem, task, reward type): adding a task is its file plus rows here
-ENV_TABLE: tuple[tuple[str, type[Task], str], ...] = (
-    ("Reach", Reach, "sparse"),
-    ("ReachDense", Reach, "dense"),
-    ("PickAndPlace", PickAndPlace, "sparse"),
-    ("PickAndPlaceDense", PickAndPlace, "dense"),
+#: (id stem, task, reward type, versions): adding a task is its file plus rows here. v0: the first
+#: release; v1: collisions like the real machine, boxes at any yaw, gripper orientation control,
+#: unstable physics reported (see the env's version history).
+ENV_TABLE: tuple[tuple[str, type[Task], str, tuple[int, ...]], ...] = (
+    ("Reach", Reach, "sparse", (0, 1)),
+    ("ReachDense", Reach, "dense", (0, 1)),
+    ("PickAndPlace", PickAndPlace, "sparse", (0, 1)),
+    ("PickAndPlaceDense", PickAndPlace, "dense", (0, 1)),
 )
 
 #: id -> (kwargs, max_episode_steps) of every id registered through :func:`register_task`
 ENV_SPECS: dict[str, tuple[dict[str, Any], int]] = {}
 
 
-def env_id(stem: str, version: int = VERSION) -> str:
+def env_id(stem: str, version: int = 0) -> str:
     return f"Gantry{stem}-v{version}"
 
 
-def register_task(stem: str, task: type[Task], reward_type: str, version: int = VERSION) -> str:
+def register_task(stem: str, task: type[Task], reward_type: str, version: int = 0) -> str:
     """Register ``Gantry<stem>-v<version>`` for ``task`` with ``reward_type`` (idempotent); returns the id."""
     if reward_type not in REWARD_TYPES:
         raise GantryValueError(f"reward_type must be one of {REWARD_TYPES}; got {reward_type!r}")
+    check_version(version)
     add_task(task)
     eid = env_id(stem, version)
-    kwargs = {"task": task.name, "reward_type": reward_type}
+    kwargs = {"task": task.name, "reward_type": reward_type, "version": version}
     ENV_SPECS[eid] = (kwargs, task.max_episode_steps)
     if eid not in gymnasium.registry:
         gymnasium.register(
@@ -61,8 +64,19 @@ def register_task(stem: str, task: type[Task], reward_type: str, version: int = 
 
 def register_envs() -> None:
     """Register every row of :data:`ENV_TABLE` with gymnasium (idempotent)."""
-    for stem, task, reward_type in ENV_TABLE:
-        register_task(stem, task, reward_type)
+    for stem, task, reward_type, versions in ENV_TABLE:
+        for version in versions:
+            register_task(stem, task, reward_type, version)
 
 
-ENV_IDS: tuple[str, ...] = tuple(env_id(stem) for stem, _, _ in ENV_TABLE)
+def control_types_of(eid: str) -> tuple[str, ...]:
+    """The control types a registered id takes (those of its version)."""
+    if eid not in ENV_SPECS:
+        raise GantryValueError(f"unknown env id {eid!r}; registered: {sorted(ENV_SPECS)}")
+    return control_types(ENV_SPECS[eid][0]["version"])
+
+
+#: every id, v0 first
+ENV_IDS: tuple[str, ...] = tuple(
+    env_id(stem, v) for v in ROBOT_VERSIONS for stem, _, _, versions in ENV_TABLE if v in versions
+)

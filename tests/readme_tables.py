@@ -81,6 +81,21 @@ def readme_table(heading: str) -> tuple[dict[str, str], ...]:
     return tuple(rows)
 
 
+def readme_lines_under(heading: str) -> tuple[str, ...]:
+    """README's lines after the heading whose text starts with ``heading``, up to the next heading."""
+    lines = _lines()
+    start = next(
+        (i for i, ln in enumerate(lines) if ln.startswith("#") and ln.lstrip("#").strip().startswith(heading)), None
+    )
+    assert start is not None, f"README.md has no heading starting with {heading!r}"
+    out = []
+    for ln in lines[start + 1 :]:
+        if ln.startswith("#"):
+            break
+        out.append(ln)
+    return tuple(out)
+
+
 def printed_numbers(cell: str, scale: float = 1.0) -> list[Printed]:
     """Every number in a cell, as printed, times ``scale`` (e.g. 1e-3 for a cell in mm)."""
     out = []

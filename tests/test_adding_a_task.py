@@ -110,7 +110,7 @@ def test_registered_with_the_tasks_limit(press_ids: tuple[str, str]) -> None:
     sparse, dense = press_ids
     assert sparse == "GantryExamplePressButton-v0" and dense == "GantryExamplePressButtonDense-v0"
     assert gymnasium.spec(sparse).max_episode_steps == PressButton.max_episode_steps
-    assert gymnasium.spec(dense).kwargs == {"task": PressButton.name, "reward_type": "dense"}
+    assert gymnasium.spec(dense).kwargs == {"task": PressButton.name, "reward_type": "dense", "version": 0}
 
 
 @pytest.mark.parametrize("control_type", ["ee", "joints"])

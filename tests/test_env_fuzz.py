@@ -21,11 +21,11 @@ import numpy as np
 import pytest
 
 import gantry_env
-from gantry_env.envs.robot import CONTROL_TYPES
 from gantry_env.envs.tasks import pick_and_place
 from gantry_env.model import constants as C
+from gantry_env.registration import control_types_of
 
-CASES = [(env_id, ct) for env_id in gantry_env.ENV_IDS for ct in CONTROL_TYPES]
+CASES = [(env_id, ct) for env_id in gantry_env.ENV_IDS for ct in control_types_of(env_id)]
 CASE_IDS = [f"{env_id}-{ct}" for env_id, ct in CASES]
 
 JOINT_TOL = np.array([0.002, 0.002] + [0.01] * 6)  # (8,) [m, m, rad x 6] past a joint's range

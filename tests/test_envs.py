@@ -25,8 +25,9 @@ from gantry_env.envs.robot import CONTROL_TYPES
 from gantry_env.envs.tasks import pick_and_place, reach
 from gantry_env.model import constants as C
 from gantry_env.policies import make_scripted_policy
+from gantry_env.registration import control_types_of
 
-CASES = [(env_id, ct) for env_id in gantry_env.ENV_IDS for ct in CONTROL_TYPES]
+CASES = [(env_id, ct) for env_id in gantry_env.ENV_IDS for ct in control_types_of(env_id)]
 CASE_IDS = [f"{env_id}-{ct}" for env_id, ct in CASES]
 SPARSE_IDS = [i for i in gantry_env.ENV_IDS if gantry_env.registration.ENV_SPECS[i][0]["reward_type"] == "sparse"]
 DENSE_IDS = [i for i in gantry_env.ENV_IDS if gantry_env.registration.ENV_SPECS[i][0]["reward_type"] == "dense"]
@@ -139,7 +140,8 @@ def test_sb3_check_env_no_warning(env_id: str, control_type: str) -> None:
 @pytest.mark.parametrize(("env_id", "control_type"), CASES, ids=CASE_IDS)
 def test_spaces(env_id: str, control_type: str) -> None:
     env = make(env_id, control_type)
-    n_act = 4 if control_type == "ee" else 9
+    version = env.spec.kwargs["version"]
+    n_act = {(0, "ee"): 4, (0, "joints"): 9, (1, "ee"): 5, (1, "ee_pose"): 7, (1, "joints"): 9}[version, control_type]
     assert env.action_space.shape == (n_act,)
     assert env.action_space.dtype == np.float32
     np.testing.assert_array_equal(env.action_space.low, -1.0)
@@ -150,7 +152,7 @@ def test_spaces(env_id: str, control_type: str) -> None:
     for a in random_actions(env.action_space, 20, seed=1):
         obs, *_ = env.step(a)
         assert obs in env.observation_space
-    assert env.spec is not None and env.spec.max_episode_steps in (100, 200)
+    assert env.spec.max_episode_steps == {"reach": 100, "pick_and_place": 200}[task_of(env_id)]
 
 
 # --------------------------------------------------------------------------------------------------

@@ -10,11 +10,12 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
-from readme_tables import index_range, obs_index, printed_number, printed_numbers, readme_table
+from readme_tables import index_range, obs_index, printed_number, printed_numbers, readme_lines_under, readme_table
 
 import gantry_env
-from gantry_env.envs.robot import CONTROL_TYPES
+from gantry_env.envs.robot import ROBOT_VERSIONS, control_types
 from gantry_env.kinematics import fk, jacobian
+from gantry_env.registration import ENV_SPECS
 
 # docs/robot.md, "What the report left open": home = gantry centred, theta = (0, 0.9, 0.1, pi/2, -1.0, 0) rad.
 HOME_Q = np.array([0.0, 0.0, 0.0, 0.9, 0.1, np.pi / 2, -1.0, 0.0])  # (8,) [m, m, rad x 6]
@@ -31,8 +32,16 @@ def _env_rows() -> dict[str, dict[str, str]]:
     return {r["id"]: r for r in readme_table("Environments")}
 
 
-def _action_rows() -> list[dict[str, str]]:
-    return list(readme_table("Action space"))
+#: README's action table of each version (v1's lists the rows that differ from v0)
+ACTION_TABLES = {0: "Action space", 1: "v1 action space"}
+
+
+def _action_rows(version: int = 0) -> list[dict[str, str]]:
+    return list(readme_table(ACTION_TABLES[version]))
+
+
+def _ids(version: int) -> list[str]:
+    return [i for i in gantry_env.ENV_IDS if ENV_SPECS[i][0]["version"] == version]
 
 
 def _servo_velocity_limits() -> np.ndarray:
@@ -77,18 +86,19 @@ def test_episode_limit_and_reward_type(env_id: str) -> None:
 # ----------------------------------------------------------------------------------------------
 # Action space
 # ----------------------------------------------------------------------------------------------
-def test_action_table_lists_every_control_type() -> None:
-    assert {r["control_type"] for r in _action_rows()} == set(CONTROL_TYPES)
+@pytest.mark.parametrize("version", ROBOT_VERSIONS)
+def test_action_table_lists_every_control_type(version: int) -> None:
+    assert {r["control_type"] for r in _action_rows(version)} == set(control_types(version))
 
 
-@pytest.mark.parametrize("control_type", CONTROL_TYPES)
-def test_action_shape(control_type: str) -> None:
-    rows = [r for r in _action_rows() if r["control_type"] == control_type]
+@pytest.mark.parametrize(("version", "control_type"), [(v, ct) for v in ROBOT_VERSIONS for ct in control_types(v)])
+def test_action_shape(version: int, control_type: str) -> None:
+    rows = [r for r in _action_rows(version) if r["control_type"] == control_type]
     assert rows, f"README's action table has no {control_type!r} rows"
     shape = tuple(int(x) for x in rows[0]["shape"].strip("()").split(",") if x.strip())
     indices = sorted(i for r in rows for i in index_range(r["index"]))
     assert indices == list(range(shape[0])), f"README's index column for {control_type}: {indices}"
-    for env_id in gantry_env.ENV_IDS:
+    for env_id in _ids(version):
         env = gym.make(env_id, control_type=control_type)
         space = env.action_space
         assert isinstance(space, gym.spaces.Box)
@@ -172,12 +182,20 @@ def test_observation_table_is_contiguous_and_sizes() -> None:
     pnp_start = next(r.start for r, content in rows if content.startswith("pick-and-place:"))
     sizes = {"GantryReach": pnp_start, "GantryPickAndPlace": rows[-1][0].stop}
     assert sizes == {"GantryReach": 32, "GantryPickAndPlace": 48}  # README: 32 robot + 16 box numbers
+    # v1: README's v1 section gives the sizes with the tcp orientation (6 numbers after the robot's 32)
+    v1_text = " ".join(readme_lines_under("v1: the world of the real machine"))
+    v1_sizes = {"GantryReach": sizes["GantryReach"] + 6, "GantryPickAndPlace": sizes["GantryPickAndPlace"] + 6}
+    assert f"a pick-and-place observation has {v1_sizes['GantryPickAndPlace']} numbers" in v1_text
+    assert f"a reach one {v1_sizes['GantryReach']}" in v1_text
     for env_id in gantry_env.ENV_IDS:
+        version = ENV_SPECS[env_id][0]["version"]
         env = gym.make(env_id)
         space = env.observation_space
         assert isinstance(space, gym.spaces.Dict)
         assert set(space.spaces) == {"observation", "achieved_goal", "desired_goal"}
-        n = sizes["GantryReach" if env_id.startswith("GantryReach") else "GantryPickAndPlace"]
+        n = (sizes if version == 0 else v1_sizes)[
+            "GantryReach" if env_id.startswith("GantryReach") else "GantryPickAndPlace"
+        ]
         assert space["observation"].shape == (n,), env_id
         for key in ("observation", "achieved_goal", "desired_goal"):
             assert space[key].dtype == np.float64, (env_id, key)

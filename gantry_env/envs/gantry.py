@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -20,7 +21,14 @@ from gantry_env.kinematics.forward import fk_and_jacobian
 from gantry_env.model import constants as C
 from gantry_env.model.assets import assets_dir
 
+_LOG = logging.getLogger(__name__)
 RENDER_MODES = ["human", "rgb_array", "depth_array"]
+#: MuJoCo's warnings after which it resets the data by itself (v1 truncates the episode and says so)
+UNSTABLE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+)
 #: version -> the scene file the task's objects are added to (v1: collisions like the real machine)
 SCENE_FILES = {0: C.SCENE_XML, 1: C.SCENE_XML}
 TARGET_RAMP_CHUNKS = 4  # servo targets move in 4 equal parts per control step (10 ms each)
@@ -141,6 +149,7 @@ class GantryEnv(MujocoEnv):
         self.reward_type = reward_type
         self._n_obs = self.obs_layout.size
         self._ramp_chunks = TARGET_RAMP_CHUNKS if frame_skip % TARGET_RAMP_CHUNKS == 0 else 1
+        self._unstable_warnings = 0
         self.robot.reset()
         self.task.reset(np.random.default_rng(0), None)
         mujoco.mj_forward(self.model, self.data)
@@ -187,7 +196,12 @@ class GantryEnv(MujocoEnv):
                 mujoco.mj_step(self.model, self.data, nstep=sub)
         else:
             mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+        truncated = False
+        if self.version >= 1:
+            truncated = self._physics_went_unstable()
         obs, info = self._observe()
+        if self.version >= 1:
+            info["physics_unstable"] = truncated
         if self.reward_type == "sparse":  # what compute_reward gives, without recomputing the distance
             reward = info["is_success"] - 1.0
         else:
@@ -197,7 +211,7 @@ class GantryEnv(MujocoEnv):
                 reward += float(v)
         if self.render_mode == "human":
             self.render()
-        return obs, reward, False, False, info
+        return obs, reward, False, truncated, info
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -205,6 +219,7 @@ class GantryEnv(MujocoEnv):
         self.check_reset_options(options)
         super(MujocoEnv, self).reset(seed=seed)  # gymnasium.Env.reset: seeds self.np_random
         mujoco.mj_resetData(self.model, self.data)
+        self._unstable_warnings = 0  # the counters start again at mj_resetData
         self.robot.reset()
         self.task.reset(self.np_random, options)
         mujoco.mj_forward(self.model, self.data)
@@ -240,6 +255,23 @@ class GantryEnv(MujocoEnv):
         self.task.check_options(options)
 
     # --- internals -----------------------------------------------------------------------------
+    def _physics_went_unstable(self) -> bool:
+        """Whether MuJoCo met a bad state in the last step (and, doing so, reset the data by itself).
+
+        MuJoCo's warning counters (``data.warning``) count since the last ``mj_resetData``; a counter
+        that grew during the step means the state the episode goes on from is not the one it stepped.
+        """
+        n = sum(int(self.data.warning[w].number) for w in UNSTABLE_WARNINGS)
+        if n <= self._unstable_warnings:
+            return False
+        self._unstable_warnings = n
+        _LOG.warning(
+            "physics went unstable (MuJoCo %s): it reset the simulation state by itself; the episode is "
+            "truncated with info['physics_unstable'] = True",
+            ", ".join(mujoco.mjtWarning(w).name for w in UNSTABLE_WARNINGS if self.data.warning[w].number),
+        )
+        return True
+
     def _observe(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         sim = self.sim
         q = sim.q.copy()
