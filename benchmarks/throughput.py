@@ -47,8 +47,8 @@ import gantry_env
 from benchmarks.machine import command_line, machine_label
 from benchmarks.replay import draw_actions, measure_replay
 from gantry_env.fileio import write_json_atomic
+from gantry_env.registration import control_types_of
 
-CONTROL_TYPES = ("ee", "joints")
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "benchmarks" / "results" / "throughput.json"
 FETCH_PYTHON = ROOT / ".venv-fetch" / "bin" / "python"
@@ -183,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--repeats", type=int, default=5, help="interleaved env/physics passes; best kept")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--ids", nargs="*", default=list(gantry_env.ENV_IDS))
-    p.add_argument("--control-types", nargs="*", default=list(CONTROL_TYPES))
+    p.add_argument("--control-types", nargs="*", default=None, help="default: every control type of each id")
     p.add_argument("--vec-ids", nargs="*", default=["GantryReach-v0", "GantryPickAndPlace-v0"])
     p.add_argument("--vec-steps", type=int, default=1500)
     p.add_argument("--no-fetch", action="store_true")
@@ -201,7 +201,9 @@ def main(argv: list[str] | None = None) -> int:
     started = time.time()
     envs = []
     for env_id in args.ids:
-        for ct in args.control_types:
+        for ct in args.control_types or control_types_of(env_id):
+            if ct not in control_types_of(env_id):
+                continue
             r = measure_env(env_id, ct, args.steps, args.warmup, args.repeats, args.seed)
             envs.append(r)
             print(

@@ -40,9 +40,8 @@ import gantry_env  # noqa: F401  (registers the ids)
 from gantry_env.errors import GantryValueError
 from gantry_env.fileio import atomic_path, write_atomic
 from gantry_env.model.constants import CAMERA_FOLLOW
-from gantry_env.registration import ENV_IDS, ENV_SPECS
+from gantry_env.registration import ENV_IDS, ENV_SPECS, control_types_of
 
-CONTROL_TYPES = ("ee", "joints")
 POLICY_KINDS = "policy must be 'scripted', a callable obs -> action or an object with predict()"
 LOAD_HINT = "a model file is loaded first: train.sb3io.load_sb3_model, or python -m train.evaluate --policy PATH"
 Z95 = 1.959963984540054  # two-sided 95 % normal quantile
@@ -324,9 +323,11 @@ def check_env_id(env_id: str) -> None:
         raise GantryValueError(f"unknown env id {env_id!r}; valid: {list(ENV_IDS)}")
 
 
-def check_control_type(control_type: str) -> None:
-    if control_type not in CONTROL_TYPES:
-        raise GantryValueError(f"control_type must be one of {CONTROL_TYPES}; got {control_type!r}")
+def check_control_type(control_type: str, env_id: str) -> None:
+    """``control_type`` must be one of ``env_id``'s (those of its version)."""
+    valid = control_types_of(env_id)
+    if control_type not in valid:
+        raise GantryValueError(f"control_type must be one of {valid} for {env_id}; got {control_type!r}")
 
 
 def _space_summary(space: gymnasium.Space) -> str:
@@ -430,7 +431,7 @@ def make_env(
 ) -> gymnasium.Env:
     """``gymnasium.make(env_id)`` with these settings; ``camera`` (a camera name of the model) renders."""
     check_env_id(env_id)
-    check_control_type(control_type)
+    check_control_type(control_type, env_id)
     kw: dict[str, Any] = dict(env_kwargs or {})
     kw["control_type"] = control_type
     if render_mode is not None:
@@ -482,7 +483,7 @@ def evaluate_policy(
         control_type = ct_kw if ct_kw is not None else "ee"
     elif ct_kw is not None and ct_kw != control_type:
         raise GantryValueError(f"control_type={control_type!r} contradicts env_kwargs['control_type']={ct_kw!r}")
-    check_control_type(control_type)
+    check_control_type(control_type, env_id)
     if isinstance(policy, str | os.PathLike) and policy != "scripted":
         raise GantryValueError(f"{POLICY_KINDS}; got {str(policy)!r} ({LOAD_HINT})")
     if not isinstance(video_camera, str):
@@ -599,7 +600,6 @@ def evaluate_policy(
 
 
 __all__ = [
-    "CONTROL_TYPES",
     "EpisodeResult",
     "EvalResult",
     "camera_names",

@@ -21,7 +21,6 @@ import pytest
 
 import gantry_env
 from gantry_env.envs import GantryEnv
-from gantry_env.envs.robot import CONTROL_TYPES
 from gantry_env.envs.tasks import pick_and_place, reach
 from gantry_env.model import constants as C
 from gantry_env.policies import make_scripted_policy
@@ -406,8 +405,7 @@ def test_success_threshold_boundary(env_id: str, threshold: float) -> None:
         assert float(u.compute_reward(obs["achieved_goal"], goal, info)) == success - 1.0
 
 
-@pytest.mark.parametrize("env_id", DENSE_IDS)
-@pytest.mark.parametrize("control_type", CONTROL_TYPES)
+@pytest.mark.parametrize(("env_id", "control_type"), [c for c in CASES if c[0] in DENSE_IDS])
 def test_dense_reward_is_sum_of_terms(env_id: str, control_type: str) -> None:
     env = make(env_id, control_type)
     u = env.unwrapped

@@ -16,8 +16,12 @@ from readme_tables import obs_index
 
 import gantry_env
 from gantry_env.envs import OBS_SLICES
-from gantry_env.envs.robot import CONTROL_TYPES
+from gantry_env.envs.robot import control_types, gripper_yaw, tcp_rotation
+from gantry_env.envs.tasks.pick_and_place import box_yaw
 from gantry_env.policies import ScriptedPickAndPlace, ScriptedReach, make_scripted_policy
+from gantry_env.registration import control_types_of
+
+CASES = [(env_id, ct) for env_id in gantry_env.ENV_IDS for ct in control_types_of(env_id)]
 
 SEEDS = range(6)  # per id and control type in the default suite
 SLOW_EPISODES = 1000
@@ -40,8 +44,7 @@ def _run_episode(env: gym.Env, policy, seed: int) -> tuple[bool, int | None, flo
             return bool(info["is_success"]), first, float(info["distance"]), steps
 
 
-@pytest.mark.parametrize("control_type", CONTROL_TYPES)
-@pytest.mark.parametrize("env_id", gantry_env.ENV_IDS)
+@pytest.mark.parametrize(("env_id", "control_type"), CASES)
 def test_scripted_policy_succeeds(env_id: str, control_type: str) -> None:
     env = gym.make(env_id, control_type=control_type)
     policy = make_scripted_policy(env)
@@ -70,6 +73,26 @@ def test_make_scripted_policy_picks_the_task_and_control_type(env_id: str) -> No
         obs, _ = env.reset(seed=0)
         assert policy(obs).shape == (n,)
         env.close()
+
+
+@pytest.mark.parametrize("control_type", control_types(1))
+def test_v1_grasps_at_the_box_yaw(control_type: str) -> None:
+    """v1: the gripper turns to the box (the nearest of its four quarter turns) before it closes."""
+    env = gym.make("GantryPickAndPlace-v1", control_type=control_type)
+    policy = make_scripted_policy(env)
+    L = env.unwrapped.obs_layout
+    for seed, yaw in ((0, 0.7), (1, -2.5), (2, 3.0)):
+        obs, _ = env.reset(seed=seed, options={"object_yaw": yaw})
+        assert box_yaw(L.get(obs["observation"], "object_quat")) == pytest.approx(yaw, abs=1e-9)
+        for _ in range(env.spec.max_episode_steps):
+            obs, _, _, _, info = env.step(policy(obs))
+            if info["grasped"]:
+                break
+        assert info["grasped"], f"seed {seed}: never grasped"
+        o = obs["observation"]
+        turn = gripper_yaw(tcp_rotation(L, o)) - box_yaw(L.get(o, "object_quat"))
+        assert abs(np.remainder(turn + np.pi / 4, np.pi / 2) - np.pi / 4) < 0.05, f"seed {seed}: {turn:.3f} rad"
+    env.close()
 
 
 def test_predict_matches_call_single_and_batched() -> None:
@@ -160,7 +183,7 @@ def _pnp_episode(env: gym.Env, policy, seed: int) -> PnpEpisode:
     )
 
 
-@pytest.fixture(scope="module", params=CONTROL_TYPES)
+@pytest.fixture(scope="module", params=control_types(0))
 def pnp_episodes(request: pytest.FixtureRequest) -> list[PnpEpisode]:
     env = gym.make("GantryPickAndPlace-v0", control_type=request.param)
     policy = make_scripted_policy(env)
@@ -215,8 +238,7 @@ def test_box_is_carried_at_the_carry_height(pnp_episodes: list[PnpEpisode]) -> N
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("control_type", CONTROL_TYPES)
-@pytest.mark.parametrize("env_id", gantry_env.ENV_IDS)
+@pytest.mark.parametrize(("env_id", "control_type"), CASES)
 def test_scripted_policy_1000_episodes(env_id: str, control_type: str) -> None:
     from gantry_env.evaluation import evaluate_policy
 

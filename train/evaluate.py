@@ -26,6 +26,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+from gantry_env.envs.robot import ROBOT_VERSIONS, control_types
 from gantry_env.model.constants import CAMERA_FOLLOW
 
 PROG = "python -m train.evaluate"
@@ -45,7 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="episode i is reset with seed S + i (default 0)")
     p.add_argument(
         "--control-type",
-        choices=("ee", "joints"),
+        choices=sorted({ct for v in ROBOT_VERSIONS for ct in control_types(v)}),
         default=None,
         help="action space; for a model default: its sidecar JSON, else ee",
     )

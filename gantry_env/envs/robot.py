@@ -46,7 +46,6 @@ ACTION_SIZES: dict[int, dict[str, int]] = {
     1: {"ee": 5, "ee_pose": 7, "joints": 9},
 }
 ROBOT_VERSIONS: tuple[int, ...] = tuple(ACTION_SIZES)
-CONTROL_TYPES: tuple[str, ...] = tuple(ACTION_SIZES[0])  # v0's
 
 MAX_YAW_STEP = 0.1  # [rad] largest turn of the gripper about the vertical per control step (v1 "ee")
 MAX_ROT_STEP = 0.1  # [rad] largest rotation-vector change of the tcp per control step ("ee_pose")
