@@ -180,6 +180,12 @@ class GantryRobot:
             np.minimum(np.maximum(p_des, self.ws_low, out=p_des), self.ws_high, out=p_des)
             R_des = self._orientation_target(action, T_ref[:3, :3])
             dq = differential_ik_step(q_ref, T_ref, J_ref, p_des, R_des, self.q_home, self.q_low, self.q_high)
+            if self.version >= 1:
+                # One more step from where the first one lands: the damped step realises ~92 % of a
+                # rotation command (its rotation rows weigh 0.1 m/rad), the second brings it to ~99 %.
+                q1 = q_ref + dq
+                T1, J1 = fk_and_jacobian(q1)
+                dq += differential_ik_step(q1, T1, J1, p_des, R_des, self.q_home, self.q_low, self.q_high)
         else:
             dq = action[:8] * self.dq_max
         # rate limit (keeping the direction of the step), then the joint ranges
