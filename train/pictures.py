@@ -24,13 +24,15 @@ def _save_png(img: np.ndarray, path: Path) -> Path:
     return path
 
 
-def closeup(env: gym.Env, width: int, height: int, distance: float = 0.6) -> np.ndarray:
+def closeup(
+    env: gym.Env, width: int, height: int, distance: float = 0.6, azimuth: float = 125.0, elevation: float = -18.0
+) -> np.ndarray:
     """A free camera looking at the tcp of a gantry env (unwrapped)."""
     import mujoco
 
     cam = mujoco.MjvCamera()
     cam.lookat[:] = env.data.site("tcp").xpos
-    cam.distance, cam.azimuth, cam.elevation = distance, 125.0, -18.0
+    cam.distance, cam.azimuth, cam.elevation = distance, azimuth, elevation
     with mujoco.Renderer(env.model, height, width) as r:
         r.update_scene(env.data, cam)
         return r.render()
@@ -56,7 +58,22 @@ def render_pictures(out: Path, width: int = 800, height: int = 600) -> list[Path
         obs, *_ = reach.step(policy(obs))
     paths.append(_save_png(reach.render(), out / "reach.png"))
     reach.close()
+    paths.append(_save_png(v1_grasp(width, height), out / "v1_grasp.png"))
     return paths
+
+
+def v1_grasp(width: int, height: int, yaw: float = 0.6) -> np.ndarray:
+    """v1: a box at ``yaw`` [rad] and the gripper turned to it, at the moment the pads close on it."""
+    env = gym.make("GantryPickAndPlace-v1")
+    obs, _ = env.reset(seed=5, options={"object": [0.3, -0.2, 0.0225], "object_yaw": yaw, "goal": [-0.4, 0.3, 0.1]})
+    policy = make_scripted_policy(env)
+    for _ in range(env.spec.max_episode_steps):
+        obs, _, _, _, info = env.step(policy(obs))
+        if info["grasped"]:
+            break
+    img = closeup(env.unwrapped, width, height, distance=0.35, azimuth=150.0, elevation=-40.0)
+    env.close()
+    return img
 
 
 def main(argv: list[str] | None = None) -> None:
