@@ -66,8 +66,8 @@ class Task(ABC):
     obs_fields: ClassVar[ObsLayout]
     #: dense reward terms in order, each with its default weight (the env argument ``<term>_weight``)
     reward_weights: ClassVar[Mapping[str, float]]
-    #: keys ``reset(options=...)`` accepts
-    option_keys: ClassVar[tuple[str, ...]] = ("goal",)
+    #: keys ``reset(options=...)`` accepts (a task may extend them per version in ``__init__``)
+    option_keys: tuple[str, ...] = ("goal",)
     #: its scripted Jacobian-IK controller (``make_scripted_policy`` builds it)
     scripted_policy: ClassVar[type[ScriptedPolicy]]
 

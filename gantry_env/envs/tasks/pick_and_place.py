@@ -209,13 +209,13 @@ class PickAndPlace(Task):
     max_episode_steps = 200  # the scripted controller needs at most ~115
     obs_fields = PICK_AND_PLACE_FIELDS
     reward_weights = {"reach": 1.0, "grasp": 0.25, "lift": 0.25, "carry": 1.0, "place": 1.0}
-    option_keys = ("goal", "object")
+    option_keys: tuple[str, ...] = ("goal", "object")
     scripted_policy = ScriptedPickAndPlace
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         if self.version >= 1:  # v1: boxes lie at any yaw
-            self.option_keys = ("goal", "object", "object_yaw")  # type: ignore[misc]
+            self.option_keys = ("goal", "object", "object_yaw")
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:
         add_box(spec)
