@@ -43,6 +43,8 @@ ASSETS_DIR_NAME = "assets"
 GANTRY_XML = "gantry.xml"  # the robot alone
 SCENE_XML = "scene.xml"  # robot + floor, lights, cameras, goal marker
 PICK_AND_PLACE_XML = "scene_pick_and_place.xml"  # scene + the box
+GANTRY_V1_XML = "gantry_v1.xml"  # the robot with collisions like the real machine (v1 envs)
+SCENE_V1_XML = "scene_v1.xml"  # scene.xml with gantry_v1.xml
 
 # --------------------------------------------------------------------------------------------
 # The frame (static structure), report table: height 642.86 mm, runway 2142.86 mm, girder 1430 mm.
@@ -149,7 +151,17 @@ MAX_EE_STEP = 0.04  # [m] largest tcp displacement per control step in "ee" cont
 for _a in (TCP_WORKSPACE_LOW, TCP_WORKSPACE_HIGH):
     _a.setflags(write=False)
 
+# Contact bitmasks of the v1 model (gantry_v1.xml, scene_v1.xml; docs/collisions.md). MuJoCo tests a
+# geom pair when (contype_1 & conaffinity_2) | (contype_2 & conaffinity_1) is non-zero.
+CONTACT_BIT_WORLD = 1  # the floor's contype and conaffinity, every object's contype
+CONTACT_BIT_OBJECT = 2  # in every object's conaffinity: a robot geom with it in contype meets objects, not the floor
+CONTACT_BIT_FRAME = 4  # the frame's posts
+CONTACT_BIT_CRAB = 8  # the crab's hangers and plate
+CONTACT_BIT_ARM = 16  # base column, arm links, gripper, fingers
+CONTACT_BIT_BEAMS = 32  # the frame's runway and cross beams
+OBJECT_CONTYPE = CONTACT_BIT_WORLD  # what an object added by a task sets (v0 and v1): it meets
+OBJECT_CONAFFINITY = CONTACT_BIT_WORLD | CONTACT_BIT_OBJECT  # the floor, the frame, the crab, the arm, objects
+
 # Box of pick-and-place: a 45 mm cube of 100 g.
 OBJECT_HALF_SIZE = 0.0225  # [m]
 OBJECT_MASS = 0.1  # [kg]
-

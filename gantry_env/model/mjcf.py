@@ -13,6 +13,8 @@ next body is placed by Tz(d_i) Tx(a_i) Rx(alpha_i) Rz(offset_{i+1}).
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import NamedTuple
 
@@ -98,6 +100,7 @@ def _lookat_xyaxes(pos, target) -> str:  # noqa: ANN001
 
 PAD_FRICTION = (1.5, 0.05, 0.001)  # sliding, torsional, rolling
 PAD_SOLREF = (0.01, 1.0)  # [s] contact time constant (>= 2 timesteps), damping ratio
+PAD_SOLIMP = (0.9, 0.95, 0.001)  # MuJoCo's default: v0's pads have it, v1's keep it (the same grasp)
 
 
 # Joint limits stiffer than MuJoCo's default (0.02 s): the fuzz pressed the pads on the box hard
@@ -105,9 +108,131 @@ PAD_SOLREF = (0.01, 1.0)  # [s] contact time constant (>= 2 timesteps), damping 
 LIMIT_SOLREF = (0.005, 1.0)
 LIMIT_SOLIMP = (0.99, 0.999, 0.001)
 
+# --------------------------------------------------------------------------------------------
+# Contacts of v1 (gantry_v1.xml): docs/collisions.md. MuJoCo tests a geom pair when
+# (contype_1 & conaffinity_2) | (contype_2 & conaffinity_1) is non-zero; the bits are in constants.
+# --------------------------------------------------------------------------------------------
+_WORLD, _OBJ, _FRAME, _CRAB, _ARM, _BEAMS = (
+    C.CONTACT_BIT_WORLD,
+    C.CONTACT_BIT_OBJECT,
+    C.CONTACT_BIT_FRAME,
+    C.CONTACT_BIT_CRAB,
+    C.CONTACT_BIT_ARM,
+    C.CONTACT_BIT_BEAMS,
+)
+#: (contype, conaffinity) of each v1 collision class.
+V1_CONTACT_BITS: dict[str, tuple[int, int]] = {
+    # link4, link5, link6, the gripper's mount and palm: meet the posts, the crab, the rest of the arm
+    # and the objects; the floor is out of their reach (only the fingers reach below 0.03 m).
+    "collision": (_ARM | _OBJ, _FRAME | _CRAB | _ARM),
+    # base column, link1, link2, link3: as above but the crab, which they never reach (they stay
+    # below 0.40 m, the crab's plate is at 0.465 m).
+    "collision_proximal": (_ARM | _OBJ, _FRAME | _ARM),
+    # finger plates and pads: as the arm, the floor (the world bit meets the floor and the objects)
+    # and the runway and cross beams.
+    "collision_hand": (_ARM | _WORLD, _FRAME | _BEAMS | _CRAB | _ARM),
+    # posts: the arm and the objects, never the floor, the girder or one another.
+    "collision_frame": (_FRAME | _OBJ, 0),
+    # runway and cross beams (0.583 m and up): the fingers (the only part of the arm above 0.58 m)
+    # and the objects.
+    "collision_beam": (_BEAMS | _OBJ, 0),
+    # the crab's hangers and plate: the arm and the objects, never the frame or the floor. The girder
+    # and the crab's top plate have no collision geometry: they are above everything that moves
+    # under the frame (the fingertips, the arm's highest point, reach 0.61 m; a box held there stays
+    # below 0.64 m; the girder's underside is at the frame height, 0.643 m).
+    "collision_crab": (_CRAB | _OBJ, 0),
+}
+#: v1 floor (scene_v1.xml): meets the world bit only, so the arm links (no world bit) skip it.
+V1_FLOOR_BITS = (_WORLD, _WORLD)
+#: Body pairs whose collision geoms always touch (they share a joint, or the link between them is
+#: too short to part them): excluded by name in v1. MuJoCo's parent filter (on by default) skips
+#: parent-child pairs anyway; the list names them too, so that it says what is not tested whatever
+#: that flag (tests/test_collisions.py checks it with the filter off). Bodies welded together are one
+#: rigid body to MuJoCo and never tested: the crab and the base column, link6 and the gripper.
+V1_EXCLUDES: tuple[tuple[str, str], ...] = (
+    ("base_column", "link1"),  # joint1
+    ("base_column", "link2"),  # the shoulder hub tucks under the column: link1 is 26 mm
+    ("link1", "link2"),  # joint2
+    ("link2", "link3"),  # joint3
+    ("link2", "link4"),  # the upper arm's end and the forearm's start: the elbow link3 is 17.5 mm
+    ("link3", "link4"),  # joint4
+    ("link4", "link5"),  # joint5
+    ("link4", "link6"),  # the forearm's end and the flange: link5 has no length (joints 5 and 6 meet)
+    ("link5", "link6"),  # joint6
+    (C.GRIPPER_BODY, "link5"),  # the gripper is rigid on link6
+    (C.GRIPPER_BODY, "finger_left_link"),  # finger slides
+    (C.GRIPPER_BODY, "finger_right_link"),
+)
+# Every v1 robot and frame contact is as stiff as MuJoCo allows at this timestep (time constant 2
+# timesteps, impedance 0.99 .. 0.999 within 1 mm), the joint limits' values: the 2 kN girder drive
+# pushing the arm into a post presses it in by < 5 mm (benchmarks/collision_cost.py, tests/test_collisions.py;
+# MuJoCo's default 0.02 s, 0.9 .. 0.95 let it sink 16 mm). The frame and the crab have priority 2, so
+# their values also rule their contacts with the pads (priority 1) and with objects; the fingers'
+# plates priority 1, so theirs rule their contacts with the floor (MuJoCo's defaults).
+ROBOT_CONTACT_SOLREF = LIMIT_SOLREF
+ROBOT_CONTACT_SOLIMP = LIMIT_SOLIMP
+FRAME_PRIORITY = 2
+# v1 arm joints: the limit constraint engages 0.02 rad before the range end (a stop's cushion). A wrist
+# joint spun to ~17 rad/s by a blow on the gripper crosses 0.04 rad in one timestep, past its range
+# before a limit without margin engages; the command interface keeps targets 0.03 rad inside the
+# ranges (gantry_env.envs.robot.TARGET_MARGIN), so commanded motion never meets the cushion.
+ARM_LIMIT_MARGIN_V1 = 0.02  # [rad]
 
-def _axis_defaults() -> str:
-    """One default class per axis kind: the joint's physics and the servo's gains."""
+
+def _collision_defaults(collisions: bool) -> str:
+    """The collision classes: v0's (pads, palm, two links, posts) or v1's (every body, bitmasks)."""
+    if not collisions:
+        return f"""      <!-- Contact bits: 1 = the world (floor, box), 2 = the robot's moving parts, 4 = the frame's posts.
+           Moving parts touch the world, not one another (no self-collision). The posts stop the
+           box only: an arm driven into a post by the 2 kN girder drive would be crushed past its
+           joint limits (soft constraints), which no controller here would allow on a real machine. -->
+      <default class="collision">
+        <geom group="3" contype="2" conaffinity="1" condim="3" friction="1 0.005 0.0001" material="collision"/>
+        <default class="pad">
+          <geom type="box" condim="4" friction="{_v(PAD_FRICTION)}" solref="{_v(PAD_SOLREF)}" priority="1"/>
+        </default>
+        <default class="collision_frame">
+          <geom contype="4" conaffinity="1"/>
+        </default>
+      </default>"""
+    bits = V1_CONTACT_BITS
+    ct, ca = bits["collision"]
+    pct, pca = bits["collision_proximal"]
+    hct, hca = bits["collision_hand"]
+    fct, fca = bits["collision_frame"]
+    bct, bca = bits["collision_beam"]
+    gct, gca = bits["collision_crab"]
+    return f"""      <!-- Contact bits (docs/collisions.md): {_WORLD} world (the floor; every object's contype), {_OBJ} objects
+           (in every object's conaffinity), {_FRAME} posts, {_BEAMS} runway and cross beams, {_CRAB} crab, {_ARM} arm. An object
+           added by a task takes contype="{C.OBJECT_CONTYPE}" conaffinity="{C.OBJECT_CONAFFINITY}": it meets the floor, the frame, the
+           crab, the arm and every other object. The frame never tests the floor or itself, the crab
+           never the frame or the floor; only the fingers test the floor and the beams, only link4 to
+           the fingers the crab. The girder is out of everything's reach: no collision geometry. -->
+      <default class="collision">
+        <geom group="3" contype="{ct}" conaffinity="{ca}" condim="3" friction="1 0.005 0.0001" solref="{_v(ROBOT_CONTACT_SOLREF)}" solimp="{_v(ROBOT_CONTACT_SOLIMP)}" material="collision"/>
+        <default class="pad">
+          <geom type="box" contype="{hct}" conaffinity="{hca}" condim="4" friction="{_v(PAD_FRICTION)}" solref="{_v(PAD_SOLREF)}" solimp="{_v(PAD_SOLIMP)}" priority="1"/>
+        </default>
+        <default class="collision_proximal">
+          <geom contype="{pct}" conaffinity="{pca}"/>
+        </default>
+        <default class="collision_hand">
+          <geom contype="{hct}" conaffinity="{hca}" priority="1"/>
+        </default>
+        <default class="collision_frame">
+          <geom contype="{fct}" conaffinity="{fca}" priority="{FRAME_PRIORITY}" density="0"/>
+        </default>
+        <default class="collision_beam">
+          <geom contype="{bct}" conaffinity="{bca}" priority="{FRAME_PRIORITY}" density="0"/>
+        </default>
+        <default class="collision_crab">
+          <geom contype="{gct}" conaffinity="{gca}" priority="{FRAME_PRIORITY}"/>
+        </default>
+      </default>"""
+
+
+def _axis_defaults(collisions: bool = False) -> str:
+    """One default class per axis kind: the joint's physics and the servo's gains (v1: limit margins)."""
     joint_extra = {
         "axis_girder": 'type="slide" axis="1 0 0"',
         "axis_crab": 'type="slide" axis="0 1 0"',
@@ -117,24 +242,32 @@ def _axis_defaults() -> str:
     }
     out = []
     for cls, sv in SERVOS.items():
+        margin = f' margin="{_f(ARM_LIMIT_MARGIN_V1)}"' if collisions and cls in ARM_JOINT_CLASS else ""
         out.append(
             f'      <default class="{cls}">\n'
             f'        <joint {joint_extra[cls]} armature="{_f(sv.armature)}" damping="{_f(sv.damping)}"\n'
-            f'               solreflimit="{_v(LIMIT_SOLREF)}" solimplimit="{_v(LIMIT_SOLIMP)}"/>\n'
+            f'               solreflimit="{_v(LIMIT_SOLREF)}" solimplimit="{_v(LIMIT_SOLIMP)}"{margin}/>\n'
             f'        <position kp="{_f(sv.kp)}" kv="{_f(sv.kv)}"/>\n'
             f"      </default>"
         )
     return "\n".join(out)
 
 
-def gantry_xml() -> str:
-    """The robot alone: static frame, girder, crab, 6-DOF arm and gripper."""
+def gantry_xml(collisions: bool = False) -> str:
+    """The robot alone: static frame, girder, crab, 6-DOF arm and gripper.
+
+    collisions False: v0 (``gantry.xml``), only the pads, palm, two arm links and the posts collide.
+    collisions True: v1 (``gantry_v1.xml``), every body collides like the real machine (see
+    ``docs/collisions.md``): the frame, girder, crab and every arm body get collision primitives,
+    contact bitmasks test only the kinds of pairs that can meet, and the adjacent pairs that always
+    touch are excluded by name (:data:`V1_EXCLUDES`).
+    """
     L, W, H = C.RUNWAY_LENGTH, C.GIRDER_LENGTH, C.FRAME_HEIGHT
     p, b = C.POST_SIZE / 2, C.BEAM_SIZE / 2
     px, py = L / 2 - p, W / 2
     post_h = (H - C.BEAM_SIZE) / 2
     gw, gh = C.GIRDER_SECTION[0] / 2, C.GIRDER_SECTION[1] / 2
-    axis_defaults = _axis_defaults()
+    axis_defaults = _axis_defaults(collisions)
     m = C.ARM_LINK_MASSES
     fl = C.FORCE_LIMIT
     lo, hi = C.Q_LOWER, C.Q_UPPER
@@ -143,6 +276,10 @@ def gantry_xml() -> str:
     col = C.BASE_COLUMN_LENGTH
     t = C.TOOL_LENGTH
     off = [child_offset(i) for i in range(5)]
+
+    def v1(indent: int, *lines: str) -> str:
+        """v1 only: ``lines``, each on a new line at ``indent``; v0: nothing (its text stays as it was)."""
+        return "".join(f"\n{' ' * indent}{line}" for line in lines) if collisions else ""
 
     def arm_joint(i: int, cls: str) -> str:
         n = C.ARM_JOINTS[i]
@@ -165,6 +302,82 @@ def gantry_xml() -> str:
     pad = (0.012, 0.005, 0.012)  # [m] half sizes of a fingertip pad
     finger_len = (t + pad[2] - fz) / 2
 
+    # v1's collision primitives: boxes and capsules over the visual geoms (group 3, named <visual>_collision).
+    d1, d2, d3 = C.DH_D[0], C.DH_D[1], C.DH_D[2]
+    # The frame's collision boxes: v0, the posts in the frame's body; v1, the posts at each end of the
+    # runway in a static body (frame_posts_px, frame_posts_nx) and the four beams in one
+    # (frame_beams). MuJoCo's broadphase bounds each body by its geoms' bounding spheres: an arm
+    # body is paired with the posts only near a runway end, and the beams (a thin slab, 0.583 ..
+    # 0.643 m, that only the fingers reach) cost a box test per finger. With the whole frame in one
+    # body every arm body was paired with it every step (3 us per mj_step); with a body per post
+    # and beam, the static bodies' own cost (~0.1 us each per mj_step) took much of that gain.
+    posts = {
+        sx: [(f"post_{sx}_{sy}", (x, y, post_h)) for sy, y in (("py", py), ("ny", -py))]
+        for sx, x in (("px", px), ("nx", -px))
+    }
+    beams = [
+        *((f"runway_{sy}", (L / 2, b, b), (0, y, H - b)) for sy, y in (("py", py), ("ny", -py))),
+        *((f"cross_{sx}", (b, py - b, b), (x, 0, H - b)) for sx, x in (("px", px), ("nx", -px))),
+    ]
+
+    def post_geom(name: str, pos: tuple[float, float, float]) -> str:
+        return f'<geom name="{name}_collision" class="collision_frame" size="{_v((p, p, post_h))}" pos="{_v(pos)}"/>'
+
+    if collisions:
+        lines = []
+        for sx, end in posts.items():
+            lines += [
+                f'      <body name="frame_posts_{sx}">',
+                *(f"        {post_geom(n, pos)}" for n, pos in end),
+                "      </body>",
+            ]
+        lines += ['      <body name="frame_beams">']
+        lines += [
+            f'        <geom name="{n}_collision" class="collision_beam" size="{_v(size)}" pos="{_v(pos)}"/>'
+            for n, size, pos in beams
+        ]
+        lines += ["      </body>"]
+        frame_collision = "\n".join(lines)
+    else:
+        frame_collision = "\n".join(f"      {post_geom(n, pos)}" for end in posts.values() for n, pos in end)
+    link2_class = "collision_proximal" if collisions else "collision"
+    crab_v1 = v1(
+        8,
+        f'<geom name="crab_hanger_px_collision" class="collision_crab" size="0.008 0.07 {_f((crab_top - cb) / 2)}" pos="{_v((gw + 0.012, 0, (crab_top + cb) / 2))}"/>',
+        f'<geom name="crab_hanger_nx_collision" class="collision_crab" size="0.008 0.07 {_f((crab_top - cb) / 2)}" pos="{_v((-gw - 0.012, 0, (crab_top + cb) / 2))}"/>',
+        f'<geom name="crab_plate_collision" class="collision_crab" size="0.07 0.07 0.01" pos="{_v((0, 0, cb + 0.01))}"/>',
+    )
+    base_column_v1 = v1(
+        10,
+        f'<geom name="base_column_collision" class="collision_proximal" size="0.04 0.04 {_f(col / 2)}" pos="0 0 {_f(-col / 2)}"/>',
+    )
+    link1_v1 = v1(
+        12,
+        f'<geom name="link1_collision" class="collision_proximal" size="0.035 0.035 {_f(d1 / 2)}" pos="0 0 {_f(d1 / 2)}"/>',
+    )
+    link2_v1 = v1(
+        14,
+        f'<geom name="link2_shoulder_collision" class="collision_proximal" size="0.032 0.032 {_f(d2 / 2 + 0.01)}" pos="0 0 {_f(d2 / 2)}"/>',
+    )
+    link3_v1 = v1(
+        16, f'<geom name="link3_collision" class="collision_proximal" size="0.028 0.028 0.022" pos="0 0 {_f(d3 / 2)}"/>'
+    )
+    link5_v1 = v1(20, '<geom name="link5_collision" class="collision" size="0.02 0.02 0.02"/>')
+    link6_v1 = v1(22, '<geom name="link6_collision" class="collision" size="0.02 0.02 0.008" pos="0 0 0.01"/>')
+    gripper_v1 = v1(
+        24, '<geom name="gripper_mount_collision" class="collision" size="0.016 0.016 0.009" pos="0 0 0.009"/>'
+    )
+    finger_left_v1 = v1(
+        26,
+        f'<geom name="finger_left_plate_collision" class="collision_hand" size="0.012 0.004 {_f(finger_len)}" pos="0 {_f(2 * pad[1] + 0.004)} {_f(finger_len)}"/>',
+    )
+    finger_right_v1 = v1(
+        26,
+        f'<geom name="finger_right_plate_collision" class="collision_hand" size="0.012 0.004 {_f(finger_len)}" pos="0 {_f(-2 * pad[1] - 0.004)} {_f(finger_len)}"/>',
+    )
+    excludes_v1 = v1(4, *(f'<exclude name="exclude_{b1}_{b2}" body1="{b1}" body2="{b2}"/>' for b1, b2 in V1_EXCLUDES))
+    collision_defaults = _collision_defaults(collisions)
+
     xml = f"""<mujoco model="gantry">
   <!-- Generated by `python -m gantry_env.model.mjcf` from gantry_env/model/constants.py and mjcf.py: edit those, not this. -->
   <compiler angle="radian" autolimits="true"/>
@@ -176,19 +389,7 @@ def gantry_xml() -> str:
       <default class="visual">
         <geom type="box" contype="0" conaffinity="0" group="2"/>
       </default>
-      <!-- Contact bits: 1 = the world (floor, box), 2 = the robot's moving parts, 4 = the frame's posts.
-           Moving parts touch the world, not one another (no self-collision). The posts stop the
-           box only: an arm driven into a post by the 2 kN girder drive would be crushed past its
-           joint limits (soft constraints), which no controller here would allow on a real machine. -->
-      <default class="collision">
-        <geom group="3" contype="2" conaffinity="1" condim="3" friction="1 0.005 0.0001" material="collision"/>
-        <default class="pad">
-          <geom type="box" condim="4" friction="{_v(PAD_FRICTION)}" solref="{_v(PAD_SOLREF)}" priority="1"/>
-        </default>
-        <default class="collision_frame">
-          <geom contype="4" conaffinity="1"/>
-        </default>
-      </default>
+{collision_defaults}
 {axis_defaults}
       <site group="4" rgba="1 0 0 1" size="0.005"/>
     </default>
@@ -215,10 +416,7 @@ def gantry_xml() -> str:
       <geom name="runway_ny" class="visual" size="{_v((L / 2, b, b))}" pos="{_v((0, -py, H - b))}" material="yellow"/>
       <geom name="cross_px" class="visual" size="{_v((b, py - b, b))}" pos="{_v((px, 0, H - b))}" material="yellow"/>
       <geom name="cross_nx" class="visual" size="{_v((b, py - b, b))}" pos="{_v((-px, 0, H - b))}" material="yellow"/>
-      <geom name="post_px_py_collision" class="collision_frame" size="{_v((p, p, post_h))}" pos="{_v((px, py, post_h))}"/>
-      <geom name="post_px_ny_collision" class="collision_frame" size="{_v((p, p, post_h))}" pos="{_v((px, -py, post_h))}"/>
-      <geom name="post_nx_py_collision" class="collision_frame" size="{_v((p, p, post_h))}" pos="{_v((-px, py, post_h))}"/>
-      <geom name="post_nx_ny_collision" class="collision_frame" size="{_v((p, p, post_h))}" pos="{_v((-px, -py, post_h))}"/>
+{frame_collision}
     </body>
 
     <body name="{C.BODY_GIRDER}" childclass="gantry">
@@ -236,30 +434,30 @@ def gantry_xml() -> str:
         <geom name="crab_top" class="visual" size="0.09 0.07 0.012" pos="{_v((0, 0, crab_top + 0.012))}" material="dark"/>
         <geom name="crab_hanger_px" class="visual" size="0.008 0.07 {_f((crab_top - cb) / 2)}" pos="{_v((gw + 0.012, 0, (crab_top + cb) / 2))}" material="dark"/>
         <geom name="crab_hanger_nx" class="visual" size="0.008 0.07 {_f((crab_top - cb) / 2)}" pos="{_v((-gw - 0.012, 0, (crab_top + cb) / 2))}" material="dark"/>
-        <geom name="crab_plate" class="visual" size="0.07 0.07 0.01" pos="{_v((0, 0, cb + 0.01))}" material="dark"/>
+        <geom name="crab_plate" class="visual" size="0.07 0.07 0.01" pos="{_v((0, 0, cb + 0.01))}" material="dark"/>{crab_v1}
         <camera name="{C.CAMERA_FOLLOW}" mode="targetbody" target="{C.GRIPPER_BODY}" pos="{_v(C.FOLLOW_CAMERA_OFFSET)}"/>
 
         <body name="base_column" pos="0 0 {_f(cb)}" gravcomp="1">
           {inertial("base_column", (0, 0, -col / 2), 0.04)}
-          <geom name="base_column" class="visual" type="cylinder" size="0.04 {_f(col / 2)}" pos="0 0 {_f(-col / 2)}" material="dark"/>
+          <geom name="base_column" class="visual" type="cylinder" size="0.04 {_f(col / 2)}" pos="0 0 {_f(-col / 2)}" material="dark"/>{base_column_v1}
           <site name="{C.SITE_ARM_BASE}" pos="0 0 {_f(-col)}" quat="0 1 0 0"/>
 
           <body name="link1" pos="0 0 {_f(-col)}" quat="0 1 0 0" gravcomp="1">
             {inertial("link1", (0, 0, C.DH_D[0] / 2), 0.04)}
             {arm_joint(0, ARM_JOINT_CLASS[0])}
-            <geom name="link1_housing" class="visual" type="cylinder" size="0.035 {_f(C.DH_D[0] / 2)}" pos="0 0 {_f(C.DH_D[0] / 2)}" material="arm"/>
+            <geom name="link1_housing" class="visual" type="cylinder" size="0.035 {_f(C.DH_D[0] / 2)}" pos="0 0 {_f(C.DH_D[0] / 2)}" material="arm"/>{link1_v1}
 
             {body_open(1)}
               {inertial("link2", (a2 / 2, 0, C.DH_D[1]), 0.05)}
               {arm_joint(1, ARM_JOINT_CLASS[1])}
               <geom name="link2_shoulder" class="visual" type="cylinder" size="0.032 {_f(C.DH_D[1] / 2 + 0.01)}" pos="0 0 {_f(C.DH_D[1] / 2)}" material="dark"/>
               <geom name="link2_upper_arm" class="visual" type="capsule" size="0.022" fromto="0 0 {_f(C.DH_D[1])} {_f(a2)} 0 {_f(C.DH_D[1])}" material="arm"/>
-              <geom name="link2_collision" class="collision" type="capsule" size="0.022" fromto="0 0 {_f(C.DH_D[1])} {_f(a2)} 0 {_f(C.DH_D[1])}"/>
+              <geom name="link2_collision" class="{link2_class}" type="capsule" size="0.022" fromto="0 0 {_f(C.DH_D[1])} {_f(a2)} 0 {_f(C.DH_D[1])}"/>{link2_v1}
 
               {body_open(2)}
                 {inertial("link3", (0, 0, C.DH_D[2] / 2), 0.03)}
                 {arm_joint(2, ARM_JOINT_CLASS[2])}
-                <geom name="link3_elbow" class="visual" type="cylinder" size="0.028 0.022" pos="0 0 {_f(C.DH_D[2] / 2)}" material="dark"/>
+                <geom name="link3_elbow" class="visual" type="cylinder" size="0.028 0.022" pos="0 0 {_f(C.DH_D[2] / 2)}" material="dark"/>{link3_v1}
 
                 {body_open(3)}
                   {inertial("link4", (0, 0, d4 / 2), 0.04)}
@@ -270,31 +468,31 @@ def gantry_xml() -> str:
                   {body_open(4)}
                     {inertial("link5", (0, 0, 0), 0.02)}
                     {arm_joint(4, ARM_JOINT_CLASS[4])}
-                    <geom name="link5_wrist" class="visual" type="cylinder" size="0.02 0.02" material="dark"/>
+                    <geom name="link5_wrist" class="visual" type="cylinder" size="0.02 0.02" material="dark"/>{link5_v1}
 
                     <body name="link6" pos="{_v(off[4][0])}" quat="{_v(off[4][1])}" gravcomp="1">
                       {inertial("link6", (0, 0, 0.005), 0.02)}
                       {arm_joint(5, ARM_JOINT_CLASS[5])}
                       <site name="{C.SITE_WRIST}"/>
-                      <geom name="link6_flange" class="visual" type="cylinder" size="0.02 0.008" pos="0 0 0.01" material="arm"/>
+                      <geom name="link6_flange" class="visual" type="cylinder" size="0.02 0.008" pos="0 0 0.01" material="arm"/>{link6_v1}
 
                       <body name="{C.GRIPPER_BODY}" pos="0 0 0.018" gravcomp="1">
                         {inertial("gripper", (0, 0, 0.02), 0.03)}
                         <geom name="gripper_mount" class="visual" type="cylinder" size="0.016 0.009" pos="0 0 0.009" material="arm"/>
                         <geom name="gripper_palm" class="visual" size="0.02 0.05 0.012" pos="0 0 0.03" material="dark"/>
-                        <geom name="gripper_palm_collision" class="collision" type="box" size="0.02 0.05 0.012" pos="0 0 0.03"/>
+                        <geom name="gripper_palm_collision" class="collision" type="box" size="0.02 0.05 0.012" pos="0 0 0.03"/>{gripper_v1}
                         <site name="{C.SITE_TCP}" pos="0 0 {_f(t - 0.018)}" group="4" rgba="0 1 0 1"/>
 
                         <body name="finger_left_link" pos="0 0 {_f(fz - 0.018)}" gravcomp="1">
                           {inertial("finger_left_link", (0, 0.01, finger_len), 0.01)}
                           <joint name="finger_left" class="axis_finger" axis="0 1 0" actuatorfrcrange="{_f(-C.GRIPPER_FORCE_LIMIT)} {_f(C.GRIPPER_FORCE_LIMIT)}"/>
-                          <geom name="finger_left_plate" class="visual" size="0.012 0.004 {_f(finger_len)}" pos="0 {_f(2 * pad[1] + 0.004)} {_f(finger_len)}" material="arm"/>
+                          <geom name="finger_left_plate" class="visual" size="0.012 0.004 {_f(finger_len)}" pos="0 {_f(2 * pad[1] + 0.004)} {_f(finger_len)}" material="arm"/>{finger_left_v1}
                           <geom name="finger_left_pad" class="pad" size="{_v(pad)}" pos="0 {_f(pad[1])} {_f(t - fz)}" material="pad"/>
                         </body>
                         <body name="finger_right_link" pos="0 0 {_f(fz - 0.018)}" gravcomp="1">
                           {inertial("finger_right_link", (0, -0.01, finger_len), 0.01)}
                           <joint name="finger_right" class="axis_finger" axis="0 -1 0" actuatorfrcrange="{_f(-C.GRIPPER_FORCE_LIMIT)} {_f(C.GRIPPER_FORCE_LIMIT)}"/>
-                          <geom name="finger_right_plate" class="visual" size="0.012 0.004 {_f(finger_len)}" pos="0 {_f(-2 * pad[1] - 0.004)} {_f(finger_len)}" material="arm"/>
+                          <geom name="finger_right_plate" class="visual" size="0.012 0.004 {_f(finger_len)}" pos="0 {_f(-2 * pad[1] - 0.004)} {_f(finger_len)}" material="arm"/>{finger_right_v1}
                           <geom name="finger_right_pad" class="pad" size="{_v(pad)}" pos="0 {_f(-pad[1])} {_f(t - fz)}" material="pad"/>
                         </body>
                       </body>
@@ -310,7 +508,7 @@ def gantry_xml() -> str:
   </worldbody>
 
   <contact>
-    <exclude name="exclude_fingers" body1="finger_left_link" body2="finger_right_link"/>
+    <exclude name="exclude_fingers" body1="finger_left_link" body2="finger_right_link"/>{excludes_v1}
   </contact>
 
   <tendon>
@@ -345,13 +543,19 @@ def gantry_xml() -> str:
     return xml
 
 
-def scene_xml() -> str:
-    """Robot + floor, lights, cameras and the goal marker."""
+def scene_xml(collisions: bool = False) -> str:
+    """Robot + floor, lights, cameras and the goal marker.
+
+    collisions True: v1 (``scene_v1.xml``), the same scene around ``gantry_v1.xml``, the floor's
+    bits :data:`V1_FLOOR_BITS` (it meets the fingers and the objects, not the arm links).
+    """
+    robot = C.GANTRY_V1_XML if collisions else C.GANTRY_XML
+    floor_ct, floor_ca = V1_FLOOR_BITS if collisions else (1, 3)
     cam = (1.85, -1.95, 1.25)
     look = (0.0, 0.0, 0.25)
     return f"""<mujoco model="gantry scene">
   <!-- Generated by `python -m gantry_env.model.mjcf`: edit gantry_env/model/mjcf.py, not this. -->
-  <include file="{C.GANTRY_XML}"/>
+  <include file="{robot}"/>
 
   <statistic center="0 0 0.3" extent="1.6"/>
   <visual>
@@ -369,7 +573,7 @@ def scene_xml() -> str:
   <worldbody>
     <light name="sun" pos="0 0 3" dir="0 0 -1" directional="true" diffuse="0.5 0.5 0.5"/>
     <light name="spot" pos="1.5 -1.5 2.5" dir="-0.5 0.5 -1" diffuse="0.4 0.4 0.4"/>
-    <geom name="floor" size="0 0 0.05" type="plane" material="floor" contype="1" conaffinity="3" condim="3"/>
+    <geom name="floor" size="0 0 0.05" type="plane" material="floor" contype="{floor_ct}" conaffinity="{floor_ca}" condim="3"/>
     <site name="{C.SITE_TARGET}" pos="0 0 0.1" size="0.025" rgba="0.1 0.9 0.2 0.5" group="0"/>
     <camera name="{C.CAMERA_OVERVIEW}" pos="{_v(cam)}" xyaxes="{_lookat_xyaxes(cam, look)}"/>
     <camera name="side" pos="0 -2.6 0.5" xyaxes="{_lookat_xyaxes((0, -2.6, 0.5), (0, 0, 0.3))}"/>
@@ -404,7 +608,14 @@ def pick_and_place_xml() -> str:
 """
 
 
-FILES = {C.GANTRY_XML: gantry_xml, C.SCENE_XML: scene_xml, C.PICK_AND_PLACE_XML: pick_and_place_xml}
+#: file name -> the function that writes it (no arguments).
+FILES: dict[str, Callable[[], str]] = {
+    C.GANTRY_XML: gantry_xml,
+    C.SCENE_XML: scene_xml,
+    C.PICK_AND_PLACE_XML: pick_and_place_xml,
+    C.GANTRY_V1_XML: partial(gantry_xml, collisions=True),
+    C.SCENE_V1_XML: partial(scene_xml, collisions=True),
+}
 
 
 def write_assets(directory: Path | None = None) -> list[Path]:
