@@ -1,8 +1,10 @@
 """Random-action fuzz of every env id and control type: the simulation stays sane.
 
 Per step: finite observation and reward; joints (and fingers) inside their ranges up to a small
-tolerance (MuJoCo's joint limits are soft constraints); the box stays in the world and above the
-floor. Per episode: MuJoCo issued no warning (``sim.warnings()`` is empty: no instability, no
+tolerance (MuJoCo's joint limits are soft constraints); no two geoms penetrate deeper than 5 mm (in
+v1 the arm collides with the frame, itself, the floor and the box: nothing is pushed through
+anything); the box stays in the world and above the floor; v1 never reports unstable physics.
+Per episode: MuJoCo issued no warning (``sim.warnings()`` is empty: no instability, no
 contact-buffer overflow, no bad qacc).
 
 The actions mix uniform noise with bursts of one saturated action held for many steps, so the gantry
@@ -34,6 +36,7 @@ JOINT_TOL = np.array([0.002, 0.002] + [0.01] * 6)  # (8,) [m, m, rad x 6] past a
 FINGER_TOL = 0.003
 WORLD_HALF_WIDTH = 3.0  # [m] |x|, |y| of the box
 FLOOR_TOL = 0.005  # [m] the box centre may sink this far below its resting height (soft contact)
+PENETRATION_TOL = 0.005  # [m] deepest allowed overlap of any two geoms (contact dist >= -this)
 
 
 def _actions(rng: np.random.Generator, dim: int) -> Any:
@@ -73,13 +76,21 @@ def fuzz(env_id: str, control_type: str, n_steps: int, seed: int) -> dict[str, f
     q_low, q_high = np.asarray(C.Q_LOWER) - JOINT_TOL, np.asarray(C.Q_UPPER) + JOINT_TOL
     f_low, f_high = C.FINGER_RANGE[0] - FINGER_TOL, C.FINGER_RANGE[1] + FINGER_TOL
     z_min_allowed = C.OBJECT_HALF_SIZE - FLOOR_TOL
-    stats = {"box_z_min": np.inf, "q_excess_max": 0.0}
+    stats = {"box_z_min": np.inf, "q_excess_max": 0.0, "penetration_max": 0.0}
+    data, model = env.data, env.model
     _reset(env, rng)
     episode_left = int(rng.integers(20, 400))
     for step in range(n_steps):
         a = next(actions)
-        obs, reward, *_ = env.step(a)
+        obs, reward, _, truncated, info = env.step(a)
         where = f"step {step} of {env_id} ({control_type}), action {np.round(a, 3).tolist()}"
+        assert not info.get("physics_unstable", False) and not truncated, f"unstable physics at {where}"
+        if data.ncon:
+            i = int(np.argmin(data.contact.dist[: data.ncon]))
+            depth = -float(data.contact.dist[i])
+            stats["penetration_max"] = max(stats["penetration_max"], depth)
+            g1, g2 = (model.geom(int(g)).name for g in data.contact.geom[i])
+            assert depth <= PENETRATION_TOL, f"{g1} and {g2} overlap by {1e3 * depth:.1f} mm at {where}"
         for key, v in obs.items():
             assert np.isfinite(v).all(), f"non-finite {key} at {where}"
         assert np.isfinite(reward), where

@@ -30,7 +30,7 @@ UNSTABLE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQVEL,
 )
 #: version -> the scene file the task's objects are added to (v1: collisions like the real machine)
-SCENE_FILES = {0: C.SCENE_XML, 1: C.SCENE_XML}
+SCENE_FILES = {0: C.SCENE_XML, 1: C.SCENE_V1_XML}
 TARGET_RAMP_CHUNKS = 4  # servo targets move in 4 equal parts per control step (10 ms each)
 
 
