@@ -510,9 +510,7 @@ def evaluate_policy(
         actor = _Actor(policy)
         spec = env.spec
         limit = int(spec.max_episode_steps) if spec and spec.max_episode_steps else ENV_SPECS[env_id][1]
-        from gantry_env.envs import OBS_SLICES
-
-        tcp = OBS_SLICES["tcp_pos"]
+        tcp = env.unwrapped.obs_layout["tcp_pos"]  # type: ignore[attr-defined]
         action_space = env.action_space
         assert isinstance(action_space, gymnasium.spaces.Box)
         low, high = action_space.low, action_space.high

@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 
 import gantry_env
+from gantry_env.envs.robot import ROBOT_OBS
 from gantry_env.envs.tasks import pick_and_place
 from gantry_env.model import constants as C
 from gantry_env.registration import control_types_of
@@ -61,7 +62,7 @@ def _reset(env: gymnasium.Env, rng: np.random.Generator) -> None:
     options = None
     if u.sim.has_object and rng.uniform() < 0.5:
         # the box right under the home tcp, or anywhere: grasps, squeezes and drops happen
-        home_tcp = env.reset(seed=0)[0]["observation"][gantry_env.envs.OBS_SLICES["tcp_pos"]]
+        home_tcp = ROBOT_OBS.get(env.reset(seed=0)[0]["observation"], "tcp_pos")
         xy = home_tcp[:2] if rng.uniform() < 0.5 else rng.uniform(pick_and_place.FLOOR_LOW, pick_and_place.FLOOR_HIGH)
         xy = np.clip(xy, pick_and_place.FLOOR_LOW, pick_and_place.FLOOR_HIGH)
         options = {"object": np.array([*xy, C.OBJECT_HALF_SIZE])}

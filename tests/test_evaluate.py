@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 from gantry_env import evaluation as ev
-from gantry_env.envs import OBS_SLICES
+from gantry_env.envs.robot import ROBOT_OBS
 from gantry_env.errors import GantryValueError
 from gantry_env.fileio import FILE_MODE, write_atomic
 from gantry_env.model.constants import CAMERA_FOLLOW, CAMERA_OVERVIEW
@@ -185,7 +185,7 @@ def test_path_length_is_at_least_the_straight_line(scripted_reach: ev.EvalResult
     env = gym.make(REACH)
     for e in scripted_reach.episode_results:
         obs, _ = env.reset(seed=e.seed)
-        straight = np.linalg.norm(obs["desired_goal"] - obs["observation"][OBS_SLICES["tcp_pos"]])
+        straight = np.linalg.norm(obs["desired_goal"] - ROBOT_OBS.get(obs["observation"], "tcp_pos"))
         assert straight - e.final_distance - 1e-9 <= e.tcp_path_length < 3 * straight + 0.1
     env.close()
 

@@ -461,10 +461,10 @@ def test_home_keyframe_ctrl_matches_qpos(load_model) -> None:
     m = load_model(C.SCENE_XML)
     ax = Axes(m)
     key = m.key(C.KEYFRAME_HOME)
-    np.testing.assert_allclose(key.qpos[ax.qpos], mjcf.HOME_QPOS)
+    np.testing.assert_allclose(key.qpos[ax.qpos], C.HOME_QPOS)
     np.testing.assert_allclose(key.ctrl[ax.act], key.qpos[ax.qpos])
-    np.testing.assert_allclose(key.qpos[ax.finger_qpos], mjcf.HOME_FINGER)
-    assert key.ctrl[ax.gripper] == pytest.approx(mjcf.HOME_FINGER)  # tendon = mean finger travel
+    np.testing.assert_allclose(key.qpos[ax.finger_qpos], C.HOME_FINGER)
+    assert key.ctrl[ax.gripper] == pytest.approx(C.HOME_FINGER)  # tendon = mean finger travel
     assert np.all(key.qpos[ax.qpos] >= C.Q_LOWER) and np.all(key.qpos[ax.qpos] <= C.Q_UPPER)
 
 
@@ -731,7 +731,7 @@ def test_gripper_picks_box_and_holds_it_at_full_gantry_speed(load_model, hold: i
     # the floor between the fingers.
     q_arm = np.array([0.0, 0.0, 0.0, np.pi / 2, 0.0, 0.0])
     d.qpos[ax.qpos[2:]] = d.ctrl[ax.act[2:]] = q_arm
-    d.qpos[ax.finger_qpos] = d.ctrl[ax.gripper] = mjcf.HOME_FINGER
+    d.qpos[ax.finger_qpos] = d.ctrl[ax.gripper] = C.HOME_FINGER
     mujoco.mj_forward(m, d)
     d.qpos[obj_q : obj_q + 7] = [*d.site_xpos[ax.tcp][:2], C.OBJECT_HALF_SIZE, 1, 0, 0, 0]
     mujoco.mj_forward(m, d)
@@ -770,6 +770,6 @@ def test_gripper_picks_box_and_holds_it_at_full_gantry_speed(load_model, hold: i
     assert d.xpos[obj][2] > C.OBJECT_HALF_SIZE + 0.08, "the box fell"
     assert not warnings_of(d), warnings_of(d)
     # And it falls when the gripper opens: the grip, not an artefact, held it.
-    d.ctrl[ax.gripper] = mjcf.HOME_FINGER
+    d.ctrl[ax.gripper] = C.HOME_FINGER
     step_toward(m, d, ax, np.r_[0.0, 0.0, q], 1.0)
     assert d.xpos[obj][2] < C.OBJECT_HALF_SIZE + 0.005

@@ -15,8 +15,7 @@ import pytest
 from readme_tables import obs_index
 
 import gantry_env
-from gantry_env.envs import OBS_SLICES
-from gantry_env.envs.robot import control_types, gripper_yaw, tcp_rotation
+from gantry_env.envs.robot import ROBOT_OBS, control_types, gripper_yaw, tcp_rotation
 from gantry_env.envs.tasks.pick_and_place import box_yaw
 from gantry_env.policies import ScriptedPickAndPlace, ScriptedReach, make_scripted_policy
 from gantry_env.registration import control_types_of
@@ -118,10 +117,10 @@ def test_reach_policy_moves_the_tcp_towards_the_goal() -> None:
     env = gym.make("GantryReach-v0")
     policy = make_scripted_policy(env)
     obs, _ = env.reset(seed=11)
-    d0 = np.linalg.norm(obs["observation"][OBS_SLICES["tcp_pos"]] - obs["desired_goal"])
+    d0 = np.linalg.norm(ROBOT_OBS.get(obs["observation"], "tcp_pos") - obs["desired_goal"])
     for _ in range(5):
         obs, *_ = env.step(policy(obs))
-    d5 = np.linalg.norm(obs["observation"][OBS_SLICES["tcp_pos"]] - obs["desired_goal"])
+    d5 = np.linalg.norm(ROBOT_OBS.get(obs["observation"], "tcp_pos") - obs["desired_goal"])
     env.close()
     assert d0 > 0.1
     assert d5 < d0 - 0.05  # 5 steps of up to 40 mm each: most of that spent on closing in

@@ -12,8 +12,4 @@ def __getattr__(name: str) -> Any:  # lazy: the tasks' files import the robot mo
         from gantry_env.envs.gantry import GantryEnv
 
         return GantryEnv
-    if name == "OBS_SLICES":  # the robot's fields (the same in every task's layout)
-        from gantry_env.envs.robot import ROBOT_OBS
-
-        return ROBOT_OBS.slices
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
