@@ -165,10 +165,11 @@ V1_EXCLUDES: tuple[tuple[str, str], ...] = (
 )
 # Every v1 robot and frame contact is as stiff as MuJoCo allows at this timestep (time constant 2
 # timesteps, impedance 0.99 .. 0.999 within 1 mm), the joint limits' values: the 2 kN girder drive
-# pushing the arm into a post presses it in by < 5 mm (benchmarks/collision_cost.py, tests/test_collisions.py;
-# MuJoCo's default 0.02 s, 0.9 .. 0.95 let it sink 16 mm). The frame and the crab have priority 2, so
-# their values also rule their contacts with the pads (priority 1) and with objects; the fingers'
-# plates priority 1, so theirs rule their contacts with the floor (MuJoCo's defaults).
+# running the arm into a post at full speed presses nothing more than 4.3 mm into anything over 300
+# random arm poses (docs/collisions.md; MuJoCo's defaults, 0.02 s and 0.9 .. 0.95, let it sink 22 mm).
+# The frame and the crab have priority 2, so their values also rule their contacts with the pads
+# (priority 1, v0's values: the grasp is v0's) and with objects; the fingers' plates have priority 1,
+# so theirs rule their contacts with the floor (whose values are MuJoCo's defaults).
 ROBOT_CONTACT_SOLREF = LIMIT_SOLREF
 ROBOT_CONTACT_SOLIMP = LIMIT_SOLIMP
 FRAME_PRIORITY = 2
