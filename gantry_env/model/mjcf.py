@@ -2,7 +2,9 @@
 
 The numbers live once, in ``constants``; this module turns them into MuJoCo Menagerie-style XML.
 ``python -m gantry_env.model.mjcf`` rewrites ``assets/``; ``tests/test_model.py`` fails when the committed
-files differ from what this module writes.
+files differ from what this module writes. Two robot models come from the one builder: v0
+(``gantry.xml``, ``scene.xml``) and v1 with collisions like the real machine (``gantry_v1.xml``,
+``scene_v1.xml``: ``gantry_xml(collisions=True)``, ``scene_xml(collisions=True)``; docs/collisions.md).
 
 Body frames of the arm: body ``link<i>`` sits at DH frame i-1 turned by the DH theta offset about z,
 so that its hinge (local z) reads the report's joint variable theta'_i, 0 at the DH zero pose. The
