@@ -3,6 +3,8 @@
     python -m train.train --algo sac --env GantryPickAndPlace-v0 --timesteps 200000 --seed 0 \
         --out runs/pnp_sac_dagger --teacher dagger
     python -m train.train ... --resume          # continue an interrupted run (steps and replay buffer)
+    python -m train.train --algo sac --env GantryReach-v0 --timesteps 20000 --out runs/reach_bc_data \
+        --teacher dataset:gantry/reach-scripted-v0 [--data-dir DIR]   # BC from a Minari dataset first
 
 Hyperparameters: ``train/hyperparams/<algo>.yml`` keyed by env id (RL Zoo style); every key is
 checked against the algorithm's constructor before anything runs. Non-constructor keys: ``policy``,
@@ -10,9 +12,15 @@ checked against the algorithm's constructor before anything runs. Non-constructo
 ``--hp KEY=YAML`` overrides a key (``--hp 'policy_kwargs={net_arch: [16]}'``).
 
 The budget ``--timesteps`` counts EVERY env step: the teacher's demonstrations and the DAgger
-rollouts included (evaluation episodes are not counted; they use held-out seeds). Outputs under
-``--out``: ``tb/`` (TensorBoard), ``checkpoints/`` (atomic: model, replay buffer, state.json),
-``curve.json`` (success rate vs env steps and wall time), ``policy.zip`` + ``policy.json`` (final).
+rollouts included (evaluation episodes are not counted; they use held-out seeds). ``--teacher
+dataset:NAME`` clones the (observation, action) pairs of a Minari dataset (``train.collect``) with the
+same behaviour cloning as ``--teacher bc``; those steps were taken offline and are not counted.
+Outputs under ``--out``: ``tb/`` (TensorBoard), ``checkpoints/`` (atomic: model, replay buffer,
+state.json; ``--checkpoint-dir`` puts them elsewhere), ``curve.json`` (success rate vs env steps and
+wall time; a last validation point at the end of training), ``policy.zip`` + ``policy.json`` (final).
+
+:func:`train_run` is the whole run for one set of options (a command line, its parsed namespace or
+a dict of option names): ``main`` calls it, and so does every trial of ``train.sweep``.
 """
 
 from __future__ import annotations
@@ -23,6 +31,7 @@ import json
 import shlex
 import sys
 import time
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +46,10 @@ from train.sb3io import algo_class as _sb3_class
 
 HP_DIR = Path(__file__).parent / "hyperparams"
 TEACHER_MODES = ("none", "demos", "bc", "dagger")
+#: ``--teacher dataset:NAME``: behaviour cloning from the Minari dataset NAME
+DATASET_PREFIX = "dataset:"
+#: the teacher modes whose result is a cloned actor (validation-best iterate kept, exploration reset)
+CLONING_MODES = ("bc", "dagger", "dataset")
 #: keys of a YAML entry that are not constructor arguments of the algorithm
 SPECIAL_KEYS = ("policy", "env_kwargs", "n_envs", "teacher")
 TEACHER_DEFAULTS: dict[str, Any] = {
@@ -90,7 +103,8 @@ def load_hyperparams(
             raise TrainError(f"--hp expects KEY=YAML_VALUE; got {item!r}")
         key, value = item.split("=", 1)
         hp[key.strip()] = yaml.safe_load(value)
-    valid = [p for p in inspect.signature(cls.__init__).parameters if p not in ("self", "env", "policy")]
+    init = cls.__init__  # type: ignore[misc]  # the class's own constructor
+    valid = [p for p in inspect.signature(init).parameters if p not in ("self", "env", "policy")]
     unknown = sorted(set(hp) - set(valid) - set(SPECIAL_KEYS))
     if unknown:
         raise TrainError(
@@ -168,14 +182,34 @@ def make_callbacks(run: Run) -> list[Any]:
 
 
 # --- the run ------------------------------------------------------------------------------------
+#: called after every validation evaluation with (the curve row, the run); ``train.sweep`` reports to Ray Tune
+EvalHook = Callable[[dict[str, Any], "Run"], None]
+
+
+def teacher_mode(teacher: str) -> tuple[str, str | None]:
+    """``--teacher`` as (mode, dataset id): ``"dataset:NAME"`` -> ("dataset", NAME), else (teacher, None)."""
+    if teacher.startswith(DATASET_PREFIX):
+        name = teacher[len(DATASET_PREFIX) :]
+        if not name:
+            raise TrainError(
+                f"--teacher {DATASET_PREFIX}NAME needs a dataset name, e.g. {DATASET_PREFIX}gantry/reach-v0"
+            )
+        return "dataset", name
+    if teacher not in TEACHER_MODES:
+        valid = ", ".join((*TEACHER_MODES, DATASET_PREFIX + "NAME"))
+        raise TrainError(f"unknown --teacher {teacher!r}; valid: {valid}")
+    return teacher, None
+
+
 class Run:
-    def __init__(self, args: argparse.Namespace, argv: list[str]) -> None:
+    def __init__(self, args: argparse.Namespace, argv: list[str], on_eval: EvalHook | None = None) -> None:
         self.args = args
         self.argv = argv
+        self.on_eval = on_eval
         self.cls = algo_class(args.algo)
         self.hp = load_hyperparams(args.algo, args.env, args.hp, Path(args.hyperparams) if args.hyperparams else None)
-        if args.teacher not in TEACHER_MODES:
-            raise TrainError(f"unknown --teacher {args.teacher!r}; valid: {', '.join(TEACHER_MODES)}")
+        self.mode, self.dataset_id = teacher_mode(args.teacher)
+        self.clones = self.mode in CLONING_MODES
         if args.teacher == "demos" and args.algo == "ppo":
             raise TrainError(
                 "--teacher demos pre-fills a replay buffer: use sac or tqc (or --teacher bc/dagger with ppo)"
@@ -195,7 +229,7 @@ class Run:
         self.policy_name = self.hp.pop("policy", "MultiInputPolicy")
         self.n_envs = int(self.hp.pop("n_envs", 1))
         self.out = Path(args.out)
-        self.ckpt_dir = self.out / "checkpoints"
+        self.ckpt_dir = Path(args.checkpoint_dir) if args.checkpoint_dir else self.out / "checkpoints"
         self.state_path = self.ckpt_dir / "state.json"
         if self.state_path.exists() and not args.resume:
             raise TrainError(f"{self.out} already has a checkpoint: use --resume, or another --out")
@@ -208,6 +242,16 @@ class Run:
         self.t0 = time.time() - float(self.state.get("wall_s", 0.0))
         #: (validation success, policy state_dict, env steps) of the best teacher-phase policy so far
         self.best: tuple[float, Any, int] = (-1.0, None, 0)
+        #: the validation row of the weights that end up in policy.zip (see :meth:`finish`)
+        self.final_validation: dict[str, Any] | None = None
+        #: what --teacher dataset:NAME read (id, episodes, steps)
+        self.dataset_info: dict[str, Any] | None = None
+        if self.dataset_id is not None:
+            from train.collect import check_dataset
+
+            self.dataset_info = check_dataset(
+                self.dataset_id, args.env, self.env_kwargs["control_type"], data_dir=args.data_dir
+            )
 
     # environments
     def make_env(self) -> Any:
@@ -269,6 +313,9 @@ class Run:
             f"dist={res['final_distance']:.3f} {extra or ''}",
             flush=True,
         )
+        self.final_validation = row
+        if self.on_eval is not None:
+            self.on_eval(row, self)
         return row
 
     def checkpoint(self, model: Any, phase: str, data_path: str | None = None, **state: Any) -> None:
@@ -308,7 +355,9 @@ class Run:
         from train import teacher as T
 
         cfg = self.teacher_cfg
-        mode = self.args.teacher
+        mode = self.mode
+        if mode == "dataset":
+            return self.dataset_phase(model)
         budget = self.args.timesteps
         env = gym.make(env_id, **self.env_kwargs)
         data_file = str(self.ckpt_dir / "teacher_data.npz")
@@ -381,18 +430,45 @@ class Run:
                 )
                 data.save(data_file)
                 self.checkpoint(model, "teacher", data_path=data_file, dagger_iteration=it)
-        if mode in ("bc", "dagger") and int(cfg["final_updates"]) > 0:
-            # a longer fit on everything gathered (no env steps): fresh Adam, LR decayed to a tenth
-            loss, _ = T.bc_train(
-                model,
-                data,
-                int(cfg["final_updates"]),
-                int(cfg["final_batch_size"]),
-                cfg["bc_learning_rate"],
-                self.args.seed + 99,
-            )
-            self.log_eval(model, "final_fit", extra={"bc_loss": round(loss, 5), "data_steps": data.n_steps})
+        if mode in ("bc", "dagger"):
+            self.final_fit(model, data)
         env.close()
+        return data
+
+    def final_fit(self, model: Any, data: Any) -> None:
+        """``final_updates`` BC updates on everything gathered (no env steps): fresh Adam, LR decayed to a tenth."""
+        from train import teacher as T
+
+        cfg = self.teacher_cfg
+        if int(cfg["final_updates"]) <= 0:
+            return
+        loss, _ = T.bc_train(
+            model,
+            data,
+            int(cfg["final_updates"]),
+            int(cfg["final_batch_size"]),
+            cfg["bc_learning_rate"],
+            self.args.seed + 99,
+        )
+        self.log_eval(model, "final_fit", extra={"bc_loss": round(loss, 5), "data_steps": data.n_steps})
+
+    def dataset_phase(self, model: Any) -> Any:
+        """--teacher dataset:NAME: behaviour cloning on the dataset's (observation, action) pairs (no env steps)."""
+        from train import teacher as T
+        from train.collect import load_transitions
+
+        assert self.dataset_id is not None
+        cfg = self.teacher_cfg
+        data, self.dataset_info = load_transitions(self.dataset_id, data_dir=self.args.data_dir)
+        print(
+            f"[teacher] dataset {self.dataset_id}: {self.dataset_info['episodes']} episodes, {data.n_steps} steps",
+            flush=True,
+        )
+        loss, _ = T.bc_train(
+            model, data, cfg["bc_updates"], cfg["bc_batch_size"], cfg["bc_learning_rate"], self.args.seed
+        )
+        self.log_eval(model, "bc", extra={"bc_loss": round(loss, 5), "data_steps": data.n_steps})
+        self.final_fit(model, data)
         return data
 
     def restore_best(self, model: Any) -> None:
@@ -404,6 +480,9 @@ class Run:
             self.best = (self.state["best"]["success_rate"], saved.policy.state_dict(), self.state["best"]["env_steps"])
         if self.best[1] is not None:
             model.policy.load_state_dict(self.best[1])
+            best_rows = [r for r in self.curve if r["phase"] != "rl" and r["env_steps"] == self.best[2]]
+            best_rows = [r for r in best_rows if r["success_rate"] == self.best[0]]
+            self.final_validation = best_rows[-1] if best_rows else {"success_rate": self.best[0], **self.state["best"]}
             print(
                 f"[teacher] using the best iterate: validation success {self.best[0]:.2f} at {self.best[2]} env steps",
                 flush=True,
@@ -430,13 +509,13 @@ class Run:
             model = self.build_model(env)
         model.set_logger(configure(str(self.out / "tb"), ["csv", "tensorboard"]))
         teacher_data = None
-        if self.args.teacher != "none" and self.state.get("phase") != "rl" and not self.state.get("teacher_done"):
+        if self.mode != "none" and self.state.get("phase") != "rl" and not self.state.get("teacher_done"):
             teacher_data = self.teacher_phase(model, self.args.env)
             self.state["teacher_done"] = True
-            if self.args.teacher in ("bc", "dagger"):
+            if self.clones:
                 self.restore_best(model)
             self.state["teacher_steps"] = int(model.num_timesteps)
-            if self.args.teacher in ("bc", "dagger") and not self.args.no_finetune:
+            if self.clones and not self.args.no_finetune:
                 from train.teacher import set_exploration_std
 
                 set_exploration_std(model, float(self.teacher_cfg["finetune_log_std"]))
@@ -449,7 +528,7 @@ class Run:
         freq = getattr(model, "train_freq", None)
         if off_policy and freq is not None and getattr(freq.unit, "value", "") == "step" and freq.frequency > 1:
             remaining -= remaining % freq.frequency  # SB3 collects train_freq steps at a time: stay within budget
-        if remaining > 0 and not (self.args.teacher in ("bc", "dagger") and self.args.no_finetune):
+        if remaining > 0 and not (self.clones and self.args.no_finetune):
             if not self.curve:
                 self.log_eval(model, "init")
             model.learn(
@@ -460,6 +539,8 @@ class Run:
                 tb_log_name="rl",
             )
             self.checkpoint(model, "rl")
+            if self.curve[-1]["env_steps"] != int(model.num_timesteps):  # the policy that is saved, validated
+                self.log_eval(model, "final")
         final = self.finish(model)
         env.close()
         return final
@@ -488,7 +569,8 @@ class Run:
             "control_type": self.env_kwargs["control_type"],
             "env_kwargs": self.env_kwargs,
             "teacher": self.args.teacher,
-            "teacher_options": self.teacher_cfg if self.args.teacher != "none" else None,
+            "teacher_options": self.teacher_cfg if self.mode != "none" else None,
+            "dataset": self.dataset_info,
             "command": "python -m train.train " + " ".join(shlex.quote(a) for a in self.argv),
             "seed": self.args.seed,
             "budget_env_steps": self.args.timesteps,
@@ -498,6 +580,7 @@ class Run:
             "hyperparams": {k: (v if not isinstance(v, type) else v.__name__) for k, v in self.hp.items()},
             "evaluation": {"seeds": [TEST_SEED0, TEST_SEED0 + self.args.test_episodes - 1], **test},
             "last_validation": last,
+            "final_validation": self.final_validation or last,
         }
         write_json_atomic(self.out / "policy.json", meta)
         print(
@@ -508,7 +591,7 @@ class Run:
         return meta
 
 
-def parse_args(argv: list[str]) -> argparse.Namespace:
+def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m train.train", description=__doc__.split("\n")[0])
     p.add_argument("--algo", required=True, help=f"one of {', '.join(ALGORITHMS)}")
     p.add_argument("--env", required=True, help="a gantry env id (gantry_env.ENV_IDS)")
@@ -516,7 +599,12 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True, help="run directory, e.g. runs/NAME")
     p.add_argument("--resume", action="store_true", help="continue from --out's checkpoint")
-    p.add_argument("--teacher", default="none", help=f"one of {TEACHER_MODES}")
+    p.add_argument(
+        "--teacher", default="none", help=f"one of {TEACHER_MODES}, or {DATASET_PREFIX}NAME (BC from a Minari dataset)"
+    )
+    p.add_argument(
+        "--data-dir", default=None, help="Minari datasets folder for dataset:NAME (default: $MINARI_DATASETS_PATH)"
+    )
     p.add_argument(
         "--teacher-opt", action="append", metavar="KEY=VALUE", help=f"teacher options {sorted(TEACHER_DEFAULTS)}"
     )
@@ -528,16 +616,72 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--eval-episodes", type=int, default=50, help="validation episodes (seeds 20000..)")
     p.add_argument("--test-episodes", type=int, default=200, help="held-out episodes at the end (seeds 10000..)")
     p.add_argument("--checkpoint-freq", type=int, default=20_000, help="env steps between checkpoints")
+    p.add_argument("--checkpoint-dir", default=None, help="where the checkpoints go (default: OUT/checkpoints)")
     p.add_argument("--threads", type=int, default=1, help="torch threads")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True, help="progress bar")
-    return p.parse_args(argv)
+    return p
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    return build_parser().parse_args(argv)
+
+
+def config_to_argv(config: Mapping[str, Any]) -> list[str]:
+    """The command line of a dict of options keyed by their dest (``{"algo": "sac", "hp": {"gamma": 0.9}}``).
+
+    Values as on the command line: ``hp`` and ``teacher_opt`` a mapping (or a list of KEY=VALUE), flags a bool.
+    """
+    actions = {a.dest: a for a in build_parser()._actions if a.option_strings and a.dest != "help"}
+    unknown = sorted(set(config) - set(actions))
+    if unknown:
+        raise TrainError(f"unknown train option(s) {unknown}; valid: {sorted(actions)}")
+    argv: list[str] = []
+    for dest, value in config.items():
+        action, flag = actions[dest], actions[dest].option_strings[0]
+        if value is None:
+            continue
+        if isinstance(action, argparse.BooleanOptionalAction):
+            argv.append(flag if value else "--no-" + flag[2:])
+        elif action.nargs == 0:  # store_true
+            if not isinstance(value, bool):
+                raise TrainError(f"train option {dest!r} is a flag (true/false); got {value!r}")
+            argv += [flag] if value else []
+        elif isinstance(action, argparse._AppendAction):
+            items = value.items() if isinstance(value, Mapping) else None
+            pairs = [f"{k}={_yaml_flow(v)}" for k, v in items] if items is not None else [str(v) for v in value]
+            for pair in pairs:
+                argv += [flag, pair]
+        else:
+            argv += [flag, str(value)]
+    return argv
+
+
+def _yaml_flow(value: Any) -> str:
+    """``value`` as one line of YAML (what --hp KEY=YAML reads back as the same value)."""
+    return str(yaml.safe_dump(value, default_flow_style=True, width=1_000_000)).strip().removesuffix("...").strip()
+
+
+def train_run(
+    config: Mapping[str, Any] | argparse.Namespace | Sequence[str], on_eval: EvalHook | None = None
+) -> dict[str, Any]:
+    """One training run: the command-line arguments (a list), their namespace, or a dict of options by dest.
+
+    Returns policy.json's contents. ``on_eval(row, run)`` is called after every validation evaluation.
+    Bad input raises :class:`TrainError` (or a GantryError) before anything is trained.
+    """
+    if isinstance(config, argparse.Namespace):
+        args = config
+        argv = config_to_argv({k: v for k, v in vars(config).items() if v is not None})
+    else:
+        argv = config_to_argv(config) if isinstance(config, Mapping) else list(config)
+        args = parse_args(argv)
+    return Run(args, argv, on_eval=on_eval).run()
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    args = parse_args(argv)
     try:
-        Run(args, argv).run()
+        train_run(argv)
     except (TrainError, GantryError) as e:  # bad input, an unreadable checkpoint: one line
         print(f"error: {' '.join(str(e).split())}", file=sys.stderr)
         return 2
