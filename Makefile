@@ -9,7 +9,7 @@ PIP := $(PY) -m pip
 $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install -q --upgrade pip
-	$(PIP) install -q -c constraints.txt -e ".[train,test,dev,datasets]"
+	$(PIP) install -q -c constraints.txt -e ".[train,test,dev,datasets,sweep]"
 	touch $@
 
 venv: $(VENV)/.installed
