@@ -31,10 +31,13 @@ from gantry_env.registration import control_types_of
 CASES = [(env_id, ct) for env_id in gantry_env.ENV_IDS for ct in control_types_of(env_id)]
 CASE_IDS = [f"{env_id}-{ct}" for env_id, ct in CASES]
 
-JOINT_TOL = np.array([0.002, 0.002] + [0.01] * 6)  # (8,) [m, m, rad x 6] past a joint's range
+JOINT_TOL = np.array([0.002, 0.002] + [0.01] * 6)  # (8,) [m, m, rad x 6] past a joint's range (v0)
 # [m] ramming the box sideways at full gantry speed with the fingers closed presses a pad 2.2 mm past
 # the closed stop (seen at step 66,880 of the slow ee run; limits are soft constraints)
 FINGER_TOL = 0.003
+# v1 (the arm collides with everything, fingers ram the floor and the frame): the bounds
+JOINT_TOL_V1 = np.array([0.005, 0.005] + [0.02] * 6)  # (8,) [m, m, rad x 6]
+FINGER_TOL_V1 = 0.005  # [m]
 WORLD_HALF_WIDTH = 3.0  # [m] |x|, |y| of the box
 FLOOR_TOL = 0.005  # [m] the box centre may sink this far below its resting height (soft contact)
 PENETRATION_TOL = 0.005  # [m] deepest allowed overlap of any two geoms (contact dist >= -this)
@@ -74,8 +77,9 @@ def fuzz(env_id: str, control_type: str, n_steps: int, seed: int) -> dict[str, f
     sim = env.sim
     rng = np.random.default_rng(seed)
     actions = _actions(rng, env.action_space.shape[0])
-    q_low, q_high = np.asarray(C.Q_LOWER) - JOINT_TOL, np.asarray(C.Q_UPPER) + JOINT_TOL
-    f_low, f_high = C.FINGER_RANGE[0] - FINGER_TOL, C.FINGER_RANGE[1] + FINGER_TOL
+    jtol, ftol = (JOINT_TOL, FINGER_TOL) if env.version == 0 else (JOINT_TOL_V1, FINGER_TOL_V1)
+    q_low, q_high = np.asarray(C.Q_LOWER) - jtol, np.asarray(C.Q_UPPER) + jtol
+    f_low, f_high = C.FINGER_RANGE[0] - ftol, C.FINGER_RANGE[1] + ftol
     z_min_allowed = C.OBJECT_HALF_SIZE - FLOOR_TOL
     stats = {"box_z_min": np.inf, "q_excess_max": 0.0, "penetration_max": 0.0}
     data, model = env.data, env.model

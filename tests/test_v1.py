@@ -7,6 +7,7 @@ import logging
 import math
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 
@@ -15,6 +16,7 @@ from gantry_env.envs.robot import MAX_ROT_STEP, MAX_YAW_STEP, down_at_yaw, gripp
 from gantry_env.envs.tasks.pick_and_place import box_yaw, is_grasped
 from gantry_env.kinematics import fk
 from gantry_env.kinematics.so3 import exp, rotation_error
+from gantry_env.model import constants as C
 
 OBJECT = [0.3, -0.2, 0.0225]  # [m] on the floor
 GOAL = [-0.4, 0.3, 0.1]  # [m]
@@ -121,3 +123,50 @@ def test_unstable_physics_truncates_and_says_so(caplog: pytest.LogCaptureFixture
     assert len([r for r in caplog.records if "unstable" in r.getMessage()]) == 1
     *_, truncated, info = env.step(a)  # the next step is stable again (MuJoCo reset the state)
     assert info["physics_unstable"] is False and not truncated
+
+
+# ----------------------------------------------------------------------------------------------
+# the girder drive against a post: the command interface holds the axis (docs/collisions.md)
+# ----------------------------------------------------------------------------------------------
+STRETCHED = np.r_[0.5, C.CRAB_Y_RANGE[1], -0.35, np.pi / 2, 0.0, 0.0, 0.0, 0.0]  # (8,) the forearm reaches a post
+
+
+def _push_into_post(hold: bool, steps: int = 40) -> dict[str, float]:
+    """Full-speed girder command (+x, joints control) with the arm stretched towards a +x post."""
+    env = gym.make("GantryReach-v1", control_type="joints")
+    env.reset(seed=0)
+    u = env.unwrapped
+    if not hold:
+        u.robot._hold_blocked_axes = lambda q_new, dq: None  # the model alone
+    sim, d, m = u.sim, u.data, u.model
+    d.qpos[sim.qpos_adr] = STRETCHED
+    sim.set_q_ref(STRETCHED)
+    d.qvel[:] = 0.0
+    mujoco.mj_forward(m, d)
+    assert len(sim.static_contact_normals()) == 0  # starts clear of the frame
+    a = np.zeros(9, dtype=np.float32)
+    a[0], a[8] = 1.0, 1.0
+    out = {"x_contact": math.nan, "penetration": 0.0, "excess": 0.0}
+    for _ in range(steps):
+        *_, truncated, info = env.step(a)
+        assert not truncated and not info["physics_unstable"]
+        x = float(sim.q[0])
+        if len(sim.static_contact_normals()) and math.isnan(out["x_contact"]):
+            out["x_contact"] = x
+        if d.ncon:
+            out["penetration"] = max(out["penetration"], -float(d.contact.dist[: d.ncon].min()))
+        excess = np.maximum(np.asarray(C.Q_LOWER) - sim.q, sim.q - np.asarray(C.Q_UPPER))
+        out["excess"] = max(out["excess"], float(np.max(excess / np.r_[0.005, 0.005, [0.02] * 6])))
+    out["x_end"] = float(sim.q[0])
+    env.close()
+    return out
+
+
+def test_a_full_speed_girder_run_into_a_post_stops() -> None:
+    held = _push_into_post(hold=True)
+    assert not math.isnan(held["x_contact"]), "the arm never met the post"
+    assert held["x_end"] < held["x_contact"] + 0.05  # stopped within 5 cm of the first contact
+    assert held["penetration"] <= 0.005  # nothing passes through anything
+    assert held["excess"] <= 1.0  # no joint more than 5 mm / 0.02 rad past its range
+    free = _push_into_post(hold=False)  # without the rule the 2 kN drive sweeps the arm aside
+    assert free["x_end"] > free["x_contact"] + 0.2

@@ -47,6 +47,7 @@ ACTION_SIZES: dict[int, dict[str, int]] = {
 }
 ROBOT_VERSIONS: tuple[int, ...] = tuple(ACTION_SIZES)
 
+HOLD_NORMAL = 0.2  # a contact normal component beyond this blocks a gantry axis's motion against it (v1)
 MAX_YAW_STEP = 0.1  # [rad] largest turn of the gripper about the vertical per control step (v1 "ee")
 MAX_ROT_STEP = 0.1  # [rad] largest rotation-vector change of the tcp per control step ("ee_pose")
 
@@ -163,10 +164,12 @@ class GantryRobot:
         self.ws_low = np.asarray(C.TCP_WORKSPACE_LOW)
         self.ws_high = np.asarray(C.TCP_WORKSPACE_HIGH)
         self._p_des = np.empty(3)
+        self._held = np.zeros((2, 2), dtype=bool)  # v1 hold rule: [girder_x, crab_y] x [+, -] blocked
 
     def reset(self) -> None:
         """Robot to the ``home`` keyframe (qpos, qvel and ctrl)."""
         self.sim.reset_home()
+        self._held[:] = False
 
     def apply_action(self, action: FloatArray) -> None:
         """Set the servos' targets from a finite action already clipped to [-1, 1]."""
@@ -197,11 +200,37 @@ class GantryRobot:
         q = sim.q
         np.minimum(np.maximum(q_new, q - self.max_lead, out=q_new), q + self.max_lead, out=q_new)
         np.minimum(np.maximum(q_new, self.q_low, out=q_new), self.q_high, out=q_new)
+        if self.version >= 1:
+            self._hold_blocked_axes(q_new, q_new - q_ref)
         sim.set_q_ref(q_new)
         f_target = self.finger_low + 0.5 * (float(action[-1]) + 1.0) * (self.finger_high - self.finger_low)
         f_ref = sim.gripper_ref
         f_ref += min(max(f_target - f_ref, -self.finger_step), self.finger_step)
         sim.set_gripper_ref(f_ref)
+
+    def _hold_blocked_axes(self, q_new: FloatArray, dq: FloatArray) -> None:
+        """v1: a gantry axis whose arm touches the frame (or a fixed obstacle) holds where it is.
+
+        Like a real drive's protective stop: the model alone lets the 2 kN girder drive sweep the arm
+        aside (its servos give way), so the command interface stops the axis instead. A contact whose
+        normal (from the static body to the robot) has a component against +x blocks the girder's +x
+        motion, and so on for -x and the crab's +-y; a blocked axis's target is its measured position
+        (the servo brakes, it never pushes), latched until a command moves the axis the other way or
+        the episode resets. The arm joints and motion away from the contact are free.
+        """
+        held = self._held  # (2, 2) [axis girder_x / crab_y, direction + / -]
+        n = self.sim.static_contact_normals()  # (k, 3)
+        if len(n):
+            held[:, 0] |= (n[:, :2] < -HOLD_NORMAL).any(axis=0)
+            held[:, 1] |= (n[:, :2] > HOLD_NORMAL).any(axis=0)
+        if not held.any():
+            return
+        held[:, 0] &= ~(dq[:2] < 0.0)  # commanded back: released
+        held[:, 1] &= ~(dq[:2] > 0.0)
+        q = self.sim.q
+        for k in range(2):
+            if (held[k, 0] and q_new[k] > q[k]) or (held[k, 1] and q_new[k] < q[k]):
+                q_new[k] = q[k]
 
     def _orientation_target(self, action: FloatArray, R_ref: FloatArray) -> FloatArray:
         """(3, 3) desired tcp orientation of a Cartesian action, from the reference orientation R_ref."""

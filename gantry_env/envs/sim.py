@@ -53,6 +53,12 @@ class GantrySim:
             self.obj_qpos = slice(int(model.jnt_qposadr[oj]), int(model.jnt_qposadr[oj]) + 7)
             self.obj_qvel = slice(int(model.jnt_dofadr[oj]), int(model.jnt_dofadr[oj]) + 6)
         self.key_home = _id(model, mujoco.mjtObj.mjOBJ_KEY, C.KEYFRAME_HOME)
+        # Robot geoms (every body under the girder) and geoms of static bodies other than the world
+        # body (the frame, a task's fixed obstacles; not the floor): the pairs the drives' hold rule reads.
+        girder = _id(model, mujoco.mjtObj.mjOBJ_BODY, C.BODY_GIRDER)
+        body_of = model.geom_bodyid  # (ngeom,)
+        self.robot_geom = model.body_rootid[body_of] == girder  # (ngeom,) bool
+        self.static_geom = (model.body_weldid[body_of] == 0) & (body_of != 0)  # (ngeom,) bool
 
     # --- robot state -----------------------------------------------------------------------
     @property
@@ -101,6 +107,22 @@ class GantrySim:
     def reset_home(self) -> None:
         """qpos, qvel, ctrl of the ``home`` keyframe (the object stays where the model puts it)."""
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.key_home)
+
+    def static_contact_normals(self) -> FloatArray:
+        """(n, 3) unit normals, pointing from a static body towards the robot, of the robot's contacts
+        with static bodies other than the world body (the frame, fixed obstacles; not the floor)."""
+        d = self.data
+        n = d.ncon
+        if n == 0:
+            return np.zeros((0, 3))
+        g = d.contact.geom[:n]  # (n, 2)
+        robot1, robot2 = self.robot_geom[g[:, 0]], self.robot_geom[g[:, 1]]
+        static1, static2 = self.static_geom[g[:, 0]], self.static_geom[g[:, 1]]
+        keep = (robot1 & static2) | (robot2 & static1)
+        if not keep.any():
+            return np.zeros((0, 3))
+        normal = d.contact.frame[:n, :3][keep]  # (k, 3) MuJoCo's normal points from geom1 to geom2
+        return np.where(robot1[keep][:, None], -normal, normal)
 
     def warnings(self) -> dict[str, int]:
         """MuJoCo's warning counters that are non-zero, by name."""

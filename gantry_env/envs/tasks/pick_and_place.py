@@ -45,12 +45,15 @@ OBJECT_RGBA = (0.85, 0.15, 0.15, 1.0)
 OBJECT_INITIAL_POS = (0.5, 0.0, H)  # [m] where the compiled model puts it (every reset moves it)
 
 
-def add_box(spec: mujoco.MjSpec) -> None:
+def add_box(spec: mujoco.MjSpec, stiff_grip: bool = False) -> None:
     """Add the box (a free body) and the contacts of the pads with it to a scene spec.
 
     The pad-box contact is an explicit pair: its friction is the pads' own (the pads' material is what
     holds the box, whatever the box's friction on the floor), its solver parameters the mean of the
-    pads' and the box's (what MuJoCo's default mixing of two equal-priority geoms gives).
+    pads' and the box's (what MuJoCo's default mixing of two equal-priority geoms gives; v0) or, with
+    ``stiff_grip`` (v1), the box's own: in v1 the arm can ram the box into the frame and the floor with
+    its full torque, and the mean let a pad sink 5-6 mm into the box (random-action fuzz), the box's
+    stiffness keeps it under 2.5 mm.
     """
     body = spec.worldbody.add_body(name=C.BODY_OBJECT, pos=list(OBJECT_INITIAL_POS))
     body.add_freejoint(name=C.JOINT_OBJECT)
@@ -79,8 +82,8 @@ def add_box(spec: mujoco.MjSpec) -> None:
             geomname2=C.GEOM_OBJECT,
             condim=max(int(pad.condim), int(box.condim)),
             friction=[slide, slide, spin, roll, roll],
-            solref=list(0.5 * (np.asarray(pad.solref) + np.asarray(box.solref))),
-            solimp=list(0.5 * (np.asarray(pad.solimp) + np.asarray(box.solimp))),
+            solref=list(box.solref if stiff_grip else 0.5 * (np.asarray(pad.solref) + np.asarray(box.solref))),
+            solimp=list(box.solimp if stiff_grip else 0.5 * (np.asarray(pad.solimp) + np.asarray(box.solimp))),
         )
 
 
@@ -218,7 +221,7 @@ class PickAndPlace(Task):
             self.option_keys = ("goal", "object", "object_yaw")
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:
-        add_box(spec)
+        add_box(spec, stiff_grip=self.version >= 1)
 
     def check_options(self, options: Mapping[str, Any]) -> None:
         self._option_vector(options, "object", OBJECT_LOW, OBJECT_HIGH)
