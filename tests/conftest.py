@@ -18,7 +18,7 @@ from gantry_env.model import constants as C
 from gantry_env.model.assets import assets_dir as _assets_dir
 
 #: the generated MJCF files, and the pick-and-place task's scene (built as the env builds it)
-SCENES = (C.GANTRY_XML, C.SCENE_XML, PickAndPlace.name)
+SCENES = (C.GANTRY_XML, C.SCENE_XML, C.GANTRY_V1_XML, C.SCENE_V1_XML, PickAndPlace.name)
 
 
 @pytest.fixture(scope="session")
@@ -43,5 +43,5 @@ def load_model(assets_dir: Path):  # noqa: ANN201
 
 @pytest.fixture(params=SCENES)
 def scene_name(request: pytest.FixtureRequest) -> str:
-    """Each scene in turn: the robot alone, the robot's scene, the pick-and-place scene."""
+    """Each scene in turn: the robot alone and its scene (v0, v1), the pick-and-place scene."""
     return request.param

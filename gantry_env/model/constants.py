@@ -42,7 +42,6 @@ GRIPPER_BODY = "gripper"
 ASSETS_DIR_NAME = "assets"
 GANTRY_XML = "gantry.xml"  # the robot alone
 SCENE_XML = "scene.xml"  # robot + floor, lights, cameras, goal marker
-PICK_AND_PLACE_XML = "scene_pick_and_place.xml"  # scene + the box
 GANTRY_V1_XML = "gantry_v1.xml"  # the robot with collisions like the real machine (v1 envs)
 SCENE_V1_XML = "scene_v1.xml"  # scene.xml with gantry_v1.xml
 
