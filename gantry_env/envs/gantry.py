@@ -43,14 +43,17 @@ class GantryEnv(MujocoEnv):
     robot of the ENPM662 "Gantry Robot" report, 7:1 scale). ``task="reach"``: bring the gripper's
     centre point (``tcp``) to a target anywhere in the reachable volume over the whole floor.
     ``task="pick_and_place"``: carry a 45 mm box from a random place on the floor to a goal at least
-    0.5 m away, on the floor or (half the episodes) in the air.
+    0.5 m away, on the floor or (half the episodes) in the air. v1 (the ``-v1`` ids): the arm collides
+    with the frame, itself, the floor and the box; the box lies at any yaw and the gripper turns to it.
 
     ## Action Space
     ``Box(-1, 1, (4,), float32)`` for ``control_type="ee"``: tcp displacement (x, y, z) x 40 mm per
     step, whole-gantry differential IK, gripper pointing down; last number the gripper (-1 closed,
     +1 open). ``Box(-1, 1, (9,), float32)`` for ``"joints"``: displacement of each of the 8 joint targets
-    (x velocity limit x 40 ms), then the gripper. Out-of-range values are clipped; NaN/inf or a wrong
-    shape raise ``ValueError`` and leave the state untouched.
+    (x velocity limit x 40 ms), then the gripper. v1: ``"ee"`` is ``(5,)``, a turn of the gripper about
+    the vertical (x 0.1 rad per step) before the gripper number; ``"ee_pose"`` ``(7,)``: tcp displacement,
+    rotation-vector change of the tcp orientation (x 0.1 rad per step), gripper. Out-of-range values
+    are clipped; NaN/inf or a wrong shape raise ``ValueError`` and leave the state untouched.
 
     ## Observation Space
     ``Dict(observation, achieved_goal, desired_goal)``. ``observation`` (float64): the 8 joint
@@ -58,7 +61,8 @@ class GantryEnv(MujocoEnv):
     gripper opening [m], then the servo targets (8 joint targets and the gripper's, which the actions
     move: observing them keeps the observation Markov), 32 numbers; pick-and-place adds the box
     position, quaternion (w >= 0), linear and angular velocity and its position relative to the tcp
-    (48 numbers). ``env.unwrapped.obs_layout`` (the task's ``obs``, an ``ObsLayout``) names every slice.
+    (48 numbers). v1 adds the tcp orientation after the robot's 32 (columns x and y of R_world_tcp: 38
+    and 54 numbers). ``env.unwrapped.obs_layout`` (an ``ObsLayout``) names every slice.
     ``achieved_goal``: tcp position (reach) or box position (pick-and-place); ``desired_goal``: the
     target position [m].
 
@@ -72,20 +76,26 @@ class GantryEnv(MujocoEnv):
 
     ## Starting State
     The ``home`` keyframe (gantry centred, arm bent, gripper down and open); goal (and box) drawn from
-    ``self.np_random`` only, or given with ``reset(options={"goal": xyz, "object": xyz})``.
+    ``self.np_random`` only, or given with ``reset(options={"goal": xyz, "object": xyz})`` (v1 also
+    ``"object_yaw"``).
 
     ## Episode End
     Never terminates (``compute_terminated`` is False, as in gymnasium-robotics); truncated by the
-    registered ``max_episode_steps`` (100 reach, 200 pick-and-place).
+    registered ``max_episode_steps`` (100 reach, 200 pick-and-place). v1 also truncates a step where
+    MuJoCo met a bad state (and reset the data by itself), with ``info["physics_unstable"] = True``.
 
     ## Arguments
-    ``task``, ``control_type`` ("ee" | "joints"), ``reward_type`` ("sparse" | "dense"),
+    ``task``, ``control_type`` (v0 "ee" | "joints"; v1 also "ee_pose"), ``reward_type`` ("sparse" |
+    "dense"), ``version`` (set by the id),
     ``distance_threshold`` [m] (0.05), one ``<term>_weight`` per dense term, ``render_mode``,
     ``width``, ``height``, ``camera_name`` / ``camera_id``, ``default_camera_config``, ``frame_skip``
     (16 x 2.5 ms = 40 ms), ``max_geom``, ``visual_options``.
 
     ## Version History
     - v0: initial release.
+    - v1: collisions everywhere (with the drives' hold rule at the frame), boxes at any yaw, gripper
+      orientation control (``ee`` with yaw, ``ee_pose``), the tcp orientation observed, the grasp test
+      in the tcp frame, unstable physics truncates the episode with ``info["physics_unstable"]``.
     """
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": 25}
