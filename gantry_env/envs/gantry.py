@@ -133,7 +133,7 @@ class GantryEnv(MujocoEnv):
             camera_name = C.CAMERA_OVERVIEW
         self.metadata = {"render_modes": RENDER_MODES, "render_fps": int(round(1.0 / (C.TIMESTEP * frame_skip)))}
         low, high = self.obs_layout.low, self.obs_layout.high
-        goal = spaces.Box(-WORLD_BOUND, WORLD_BOUND, shape=(3,), dtype=np.float64)
+        goal = spaces.Box(-WORLD_BOUND, WORLD_BOUND, shape=(self.task.goal_size,), dtype=np.float64)
         observation_space = spaces.Dict(
             observation=spaces.Box(low, high, dtype=np.float64), achieved_goal=goal, desired_goal=goal
         )
@@ -239,7 +239,7 @@ class GantryEnv(MujocoEnv):
         return obs, info
 
     def compute_reward(self, achieved_goal: Any, desired_goal: Any, info: Any) -> Any:
-        """Reward for (batches of) goals, as HER needs: (..., 3), (..., 3), info(s) -> (...)."""
+        """Reward for (batches of) goals, as HER needs: (..., goal_size), (..., goal_size), info(s) -> (...)."""
         r = self.task.compute_reward(np.asarray(achieved_goal), np.asarray(desired_goal), info)
         return r
 
@@ -296,5 +296,5 @@ class GantryEnv(MujocoEnv):
         info = self.task.step_info(o, achieved)
         d = achieved - desired
         info["distance"] = math.sqrt(float(d @ d))
-        info["is_success"] = float(self.task.success_from_distance(info["distance"]))
+        info["is_success"] = self.task.success(achieved, desired, info)
         return {"observation": o, "achieved_goal": achieved, "desired_goal": desired}, info

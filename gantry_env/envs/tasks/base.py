@@ -68,6 +68,8 @@ class Task(ABC):
     reward_weights: ClassVar[Mapping[str, float]]
     #: keys ``reset(options=...)`` accepts (a task may extend them per version in ``__init__``)
     option_keys: tuple[str, ...] = ("goal",)
+    #: numbers in ``achieved_goal`` / ``desired_goal`` (a task with several objects sets it per instance)
+    goal_size: int = 3
     #: its scripted Jacobian-IK controller (``make_scripted_policy`` builds it)
     scripted_policy: ClassVar[type[ScriptedPolicy]]
 
@@ -140,6 +142,12 @@ class Task(ABC):
     def success_from_distance(self, distance: Any) -> Any:
         """1.0 where ``distance`` [m] is below the threshold, else 0.0 (float for a float, array for an array)."""
         return np.less(distance, self.distance_threshold) * 1.0
+
+    def success(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Mapping[str, Any]) -> float:
+        """``info["is_success"]`` of one step (``info`` holds ``step_info`` and ``distance``); default: the
+        distance below the threshold. A task whose success needs more than the distance overrides it
+        (and ``compute_reward`` to match)."""
+        return float(self.success_from_distance(info["distance"]))
 
     def is_success(self, achieved_goal: FloatArray, desired_goal: FloatArray) -> FloatArray:
         return self.success_from_distance(goal_distance(achieved_goal, desired_goal))

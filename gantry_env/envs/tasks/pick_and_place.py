@@ -45,8 +45,13 @@ OBJECT_RGBA = (0.85, 0.15, 0.15, 1.0)
 OBJECT_INITIAL_POS = (0.5, 0.0, H)  # [m] where the compiled model puts it (every reset moves it)
 
 
-def add_box(spec: mujoco.MjSpec, stiff_grip: bool = False) -> None:
+def add_box(
+    spec: mujoco.MjSpec, stiff_grip: bool = False, suffix: str = "", pos: tuple[float, ...] = OBJECT_INITIAL_POS
+) -> None:
     """Add the box (a free body) and the contacts of the pads with it to a scene spec.
+
+    Its body, joint, geom, site and pad pairs are named ``C.BODY_OBJECT + suffix`` (and so on): a task
+    with several boxes adds each with its own suffix (``"_1"``, ``"_2"``, ...) at its own ``pos`` [m].
 
     The pad-box contact is an explicit pair: its friction is the pads' own (the pads' material is what
     holds the box, whatever the box's friction on the floor), its solver parameters the mean of the
@@ -55,10 +60,11 @@ def add_box(spec: mujoco.MjSpec, stiff_grip: bool = False) -> None:
     its full torque, and the mean let a pad sink 5-6 mm into the box (random-action fuzz), the box's
     stiffness keeps it under 2.5 mm.
     """
-    body = spec.worldbody.add_body(name=C.BODY_OBJECT, pos=list(OBJECT_INITIAL_POS))
-    body.add_freejoint(name=C.JOINT_OBJECT)
+    geom_name = C.GEOM_OBJECT + suffix
+    body = spec.worldbody.add_body(name=C.BODY_OBJECT + suffix, pos=list(pos))
+    body.add_freejoint(name=C.JOINT_OBJECT + suffix)
     body.add_geom(
-        name=C.GEOM_OBJECT,
+        name=geom_name,
         type=mujoco.mjtGeom.mjGEOM_BOX,
         size=[H, H, H],
         mass=C.OBJECT_MASS,
@@ -71,15 +77,15 @@ def add_box(spec: mujoco.MjSpec, stiff_grip: bool = False) -> None:
         solref=list(OBJECT_SOLREF),
         solimp=[*OBJECT_SOLIMP, 0.5, 2.0],
     )
-    body.add_site(name=C.SITE_OBJECT, size=[0.004, 0.005, 0.005], group=4)
-    box = spec.geom(C.GEOM_OBJECT)
+    body.add_site(name=C.SITE_OBJECT + suffix, size=[0.004, 0.005, 0.005], group=4)
+    box = spec.geom(geom_name)
     for pad_name in C.PAD_GEOMS:
         pad = spec.geom(pad_name)
         slide, spin, roll = (float(v) for v in pad.friction)
         spec.add_pair(
-            name=f"{pad_name}_{C.GEOM_OBJECT}",
+            name=f"{pad_name}_{geom_name}",
             geomname1=pad_name,
-            geomname2=C.GEOM_OBJECT,
+            geomname2=geom_name,
             condim=max(int(pad.condim), int(box.condim)),
             friction=[slide, slide, spin, roll, roll],
             solref=list(box.solref if stiff_grip else 0.5 * (np.asarray(pad.solref) + np.asarray(box.solref))),

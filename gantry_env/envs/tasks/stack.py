@@ -1,0 +1,447 @@
+"""Stack: put 2 (or 3) 45 mm boxes, lying at random places and yaws, one on top of the other on a target.
+
+This file is the whole task: the boxes it adds to the scene (each with its pad-box contacts), its
+observation fields, goal sampling and reset options, reward terms, success and its scripted policy.
+Box 0 goes at the bottom, on the target footprint; box k on box k-1. v1 only (collisions, any yaw).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from gantry_env.envs.observation import ObsField, ObsLayout
+from gantry_env.envs.robot import ROBOT_OBS_V1, WORLD_BOUND, gripper_yaw, robot_obs, tcp_rotation
+from gantry_env.envs.tasks.base import FloatArray, Task, info_column
+from gantry_env.envs.tasks.pick_and_place import (
+    FLOOR_HIGH,
+    FLOOR_LOW,
+    OBJECT_INITIAL_POS,
+    add_box,
+    box_yaw,
+    is_grasped,
+    quat_from_yaw,
+)
+from gantry_env.errors import GantryValueError
+from gantry_env.kinematics.so3 import wrap_angle
+from gantry_env.model import constants as C
+from gantry_env.policies.scripted import ScriptedPolicy
+
+H = C.OBJECT_HALF_SIZE
+N_BOXES = (2, 3)  # the valid values of the env argument n_boxes
+MIN_BOX_SEPARATION = 0.16  # [m] between box centres on the floor: the open gripper (80 mm) meets one box only
+MIN_TARGET_SEPARATION = 0.4  # [m] from the target footprint to every box, in the floor plane
+DISTANCE_THRESHOLD = 0.03  # [m] each box's default tolerance around its place in the stack
+REST_SPEED = 0.05  # [m/s] a box slower than this is at rest
+LIFT_HEIGHT = 0.05  # [m] lift that earns the full lift term
+OBJECTS_LOW = np.array([*FLOOR_LOW, H])  # (3,) region of each box's position option [m]
+OBJECTS_HIGH = np.array([*FLOOR_HIGH, H])
+TARGET_LOW = np.array([*FLOOR_LOW, 0.0])  # (3,) region of the target footprint (its centre on the floor) [m]
+TARGET_HIGH = np.array([*FLOOR_HIGH, 0.0])
+
+
+def box_name(k: int) -> str:
+    """Name of box ``k``'s body, geom and observation fields: ``object`` (box 0), ``object_1``, ..."""
+    return C.BODY_OBJECT if k == 0 else f"{C.BODY_OBJECT}_{k}"
+
+
+def stack_targets(target: FloatArray, n: int) -> FloatArray:
+    """(3 n,) centres [m] of the n boxes stacked on the footprint ``target`` (3,), box 0 at the bottom."""
+    return np.concatenate([[target[0], target[1], (2 * k + 1) * H] for k in range(n)])
+
+
+# --- observation ---------------------------------------------------------------------------------
+_V, _A = 50.0, 500.0  # [m/s], [rad/s]: generous bounds
+
+
+def stack_fields(n: int) -> ObsLayout:
+    """The task's fields for ``n`` boxes: each box's pose, velocity, position relative to the tcp; the target."""
+    fields = []
+    for k in range(n):
+        b = box_name(k)
+        fields += [
+            ObsField(f"{b}_pos", 3, -WORLD_BOUND, WORLD_BOUND, "m", f"box {k} position"),
+            ObsField(f"{b}_quat", 4, -1.0, 1.0, "", f"box {k} orientation, quaternion (w ≥ 0)"),
+            ObsField(f"{b}_linvel", 3, -_V, _V, "m/s", f"box {k} linear velocity"),
+            ObsField(f"{b}_angvel", 3, -_A, _A, "rad/s", f"box {k} angular velocity"),
+            ObsField(
+                f"{b}_rel_tcp", 3, -2 * WORLD_BOUND, 2 * WORLD_BOUND, "m", f"box {k} position relative to the tcp"
+            ),
+        ]
+    fields.append(ObsField("target_pos", 3, -WORLD_BOUND, WORLD_BOUND, "m", "target footprint centre (on the floor)"))
+    return ObsLayout(fields)
+
+
+def n_boxes_of(layout: ObsLayout) -> int:
+    """How many boxes an observation layout of this task has."""
+    n = 0
+    while f"{box_name(n)}_pos" in layout:
+        n += 1
+    return n
+
+
+def grasped_box(layout: ObsLayout, obs: FloatArray, k: int) -> bool:
+    """:func:`is_grasped` of box ``k`` of an observation vector of ``layout``."""
+    rel_tcp = tcp_rotation(layout, obs).T @ layout.get(obs, f"{box_name(k)}_rel_tcp")
+    return is_grasped(rel_tcp, float(layout.get(obs, "gripper_opening")[0]))
+
+
+# --- scripted policy -----------------------------------------------------------------------------
+APPROACH_HEIGHT = 0.09  # [m] tcp height above a box before descending onto it
+CARRY_HEIGHT = 0.10  # [m] lowest box-centre height while carrying (clears the boxes on the floor)
+CARRY_CLEARANCE = 0.05  # [m] carried box centre at least this far above its place in the stack
+TRAVEL_CLEARANCE = 0.06  # [m] open gripper's tcp at least this far above the highest box top while travelling
+XY_ALIGN = 0.006  # [m] horizontal alignment before descending / lowering
+NEAR = 0.03  # [m] horizontal distance under which the gripper lines up without going higher
+PLACE_TOLERANCE = 0.008  # [m] box-to-place distance at which a carried box is released
+DONE_TOLERANCE = 0.022  # [m] a released box this close to its place in the stack counts as stacked
+YAW_ALIGN = 0.03  # [rad] gripper-to-box yaw error under which the gripper descends / lowers
+
+
+def _quarter(angle: float) -> float:
+    """``angle`` [rad] wrapped into [-pi/4, pi/4): the shortest of the four equivalent turns of a box."""
+    q = 0.5 * math.pi
+    return angle - q * round(angle / q)
+
+
+class ScriptedStack(ScriptedPolicy):
+    """Pick box k (the lowest not yet stacked), carry it above the stack, place it on box k-1 at its yaw,
+    release, rise, and go for the next; stateless (every decision is a function of the observation)."""
+
+    obs = ROBOT_OBS_V1 + stack_fields(2)
+
+    def _state(self, obs: dict[str, FloatArray]) -> dict[str, Any]:
+        o = obs["observation"]
+        L = self.obs
+        n = n_boxes_of(L)
+        boxes = np.array([L.get(o, f"{box_name(k)}_pos") for k in range(n)])  # (n, 3)
+        yaws = [box_yaw(L.get(o, f"{box_name(k)}_quat")) for k in range(n)]
+        target = L.get(o, "target_pos")
+        places = stack_targets(target, n).reshape(n, 3)
+        held = next((k for k in range(n) if grasped_box(L, o, k)), None)
+        stacked = [float(np.linalg.norm(boxes[k] - places[k])) < DONE_TOLERANCE and held != k for k in range(n)]
+        nxt = next((k for k in range(n) if not all(stacked[: k + 1])), None)
+        return {"o": o, "n": n, "boxes": boxes, "yaws": yaws, "places": places, "held": held, "next": nxt}
+
+    def _place(self, s: dict[str, Any], k: int) -> FloatArray:
+        """(3,) where box k is released: over the footprint, resting on box k-1 as it stands."""
+        p = s["places"][k].copy()
+        if k > 0:
+            p[2] = s["boxes"][k - 1][2] + 2 * H
+        return p
+
+    def plan(self, obs: dict[str, FloatArray]) -> tuple[FloatArray, float]:
+        s = self._state(obs)
+        L, o = self.obs, s["o"]
+        p = L.get(o, "tcp_pos")
+        opening = float(L.get(o, "gripper_opening")[0])
+        boxes = s["boxes"]
+        k = s["held"]
+        if k is not None:  # carrying box k to its place
+            b = boxes[k]
+            rel = b - p
+            goal = self._place(s, k)
+            to_goal = goal - b
+            if np.linalg.norm(to_goal) < PLACE_TOLERANCE:
+                return p.copy(), 1.0  # placed: release where it stands
+            carry_z = max(CARRY_HEIGHT, goal[2] + CARRY_CLEARANCE)
+            d_xy = float(np.linalg.norm(to_goal[:2]))
+            if d_xy > NEAR:  # lift straight up first, then travel at the carry height
+                if b[2] < carry_z - 0.02:
+                    target_b = np.array([b[0], b[1], carry_z])
+                else:
+                    target_b = np.array([goal[0], goal[1], carry_z])
+            elif d_xy > XY_ALIGN or not self._yaw_aligned(obs):
+                target_b = np.array([goal[0], goal[1], max(b[2], goal[2] + 0.02)])
+            else:
+                target_b = goal
+            return target_b - rel, -1.0
+        top = float(np.max(boxes[:, 2])) + H  # [m] highest box top
+        travel_z = top + TRAVEL_CLEARANCE
+        j = s["next"]
+        if j is None:  # all stacked: rise straight up, open
+            return np.array([p[0], p[1], max(p[2], travel_z)]), 1.0
+        b = boxes[j]
+        rel = b - p
+        if opening < 2 * H - 0.005:  # closed on nothing: open and go back up
+            return np.array([p[0], p[1], max(p[2], b[2] + APPROACH_HEIGHT)]), 1.0
+        d_xy = float(np.linalg.norm(rel[:2]))
+        if d_xy > XY_ALIGN or not self._yaw_aligned(obs):
+            if d_xy <= NEAR and self._yaw_aligned(obs):
+                return np.array([b[0], b[1], max(p[2], b[2] + 0.03)]), 1.0
+            z = max(travel_z, b[2] + APPROACH_HEIGHT)
+            if d_xy > NEAR and p[2] < z - 0.02:  # rise straight up before moving sideways
+                return np.array([p[0], p[1], z]), 1.0
+            return np.array([b[0], b[1], z]), 1.0
+        if rel[2] < -0.004:  # above the box: descend with the fingers open
+            return b.copy(), 1.0
+        return b.copy(), -1.0  # at the box: close
+
+    def plan_yaw(self, obs: dict[str, FloatArray]) -> float:
+        """Holding box k > 0: the turn that lines it up with box k-1 (the shortest of four); going for a
+        box: its yaw, the nearest of its four quarter turns to the gripper's; otherwise the gripper's."""
+        s = self._state(obs)
+        now = gripper_yaw(tcp_rotation(self.obs, s["o"]))
+        k = s["held"]
+        if k is not None:
+            if k == 0:
+                return now
+            return now + _quarter(s["yaws"][k - 1] - s["yaws"][k])
+        j = s["next"]
+        if j is None:
+            return now
+        theta = s["yaws"][j]
+        return now - _quarter(now - theta)
+
+    def _yaw_aligned(self, obs: dict[str, FloatArray]) -> bool:
+        now = gripper_yaw(tcp_rotation(self.obs, obs["observation"]))
+        return abs(wrap_angle(self.plan_yaw(obs) - now)) < YAW_ALIGN
+
+
+# --- the task ------------------------------------------------------------------------------------
+class Stack(Task):
+    """Stack the boxes on the target in order; dense terms reach, grasp, lift, carry, place, released, standing."""
+
+    name = "stack"
+    max_episode_steps = 600  # the scripted controller needs at most ~240 steps (2 boxes), ~380 (3 boxes)
+    obs_fields = stack_fields(2)
+    reward_weights = {
+        "reach": 1.0,
+        "grasp": 0.25,
+        "lift": 0.25,
+        "carry": 1.0,
+        "place": 1.0,
+        "released": 0.25,
+        "standing": 0.25,
+    }
+    option_keys: tuple[str, ...] = ("objects", "object_yaws", "target")
+    scripted_policy = ScriptedStack
+
+    def __init__(
+        self,
+        reward_type: str = "sparse",
+        distance_threshold: float = DISTANCE_THRESHOLD,
+        version: int = 1,
+        n_boxes: int = 2,
+        **weights: float,
+    ) -> None:
+        if isinstance(n_boxes, bool) or not isinstance(n_boxes, int | np.integer) or int(n_boxes) not in N_BOXES:
+            raise GantryValueError(f"n_boxes must be one of {N_BOXES}; got {n_boxes!r}")
+        if version < 1:
+            raise GantryValueError(f"task 'stack' needs version 1 or later (collisions, any yaw); got {version!r}")
+        super().__init__(reward_type, distance_threshold, version, **weights)
+        self.n = int(n_boxes)
+        self.obs = robot_obs(self.version) + stack_fields(self.n)  # the robot's fields, then the n boxes'
+        self.goal_size = 3 * self.n
+        self.goal = np.zeros(self.goal_size)
+        self.target = np.zeros(3)
+
+    # --- scene --------------------------------------------------------------------------------
+    def build_scene(self, spec: mujoco.MjSpec) -> None:
+        x0, y0, z0 = OBJECT_INITIAL_POS
+        for k in range(self.n):
+            suffix = "" if k == 0 else f"_{k}"
+            add_box(spec, stiff_grip=True, suffix=suffix, pos=(x0, y0 + MIN_BOX_SEPARATION * k, z0))
+
+    def bind(self, sim: Any) -> None:
+        super().bind(sim)
+        m = sim.model
+        self.qpos_adr, self.qvel_adr = [], []
+        for k in range(self.n):
+            j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, C.JOINT_OBJECT + ("" if k == 0 else f"_{k}"))
+            self.qpos_adr.append(slice(int(m.jnt_qposadr[j]), int(m.jnt_qposadr[j]) + 7))
+            self.qvel_adr.append(slice(int(m.jnt_dofadr[j]), int(m.jnt_dofadr[j]) + 6))
+
+    # --- options -----------------------------------------------------------------------------
+    def check_options(self, options: Mapping[str, Any]) -> None:
+        self._options(options)
+
+    def _options(
+        self, options: Mapping[str, Any] | None
+    ) -> tuple[FloatArray | None, FloatArray | None, FloatArray | None]:
+        n = self.n
+        objects = yaws = None
+        if options and options.get("objects") is not None:
+            v = np.asarray(options["objects"], dtype=np.float64) if _numeric(options["objects"]) else None
+            if v is None or v.shape != (n, 3) or not np.isfinite(v).all():
+                raise GantryValueError(
+                    f"options['objects'] must be {n} finite (x, y, z) box positions [m], shape ({n}, 3); "
+                    f"got {options['objects']!r}"
+                )
+            if np.any(v < OBJECTS_LOW - 1e-9) or np.any(v > OBJECTS_HIGH + 1e-9):
+                raise GantryValueError(
+                    f"options['objects'] = {v.tolist()}: every box must lie on the floor in "
+                    f"{np.round(OBJECTS_LOW, 4).tolist()} .. {np.round(OBJECTS_HIGH, 4).tolist()} [m]"
+                )
+            d = np.linalg.norm(v[:, None, :2] - v[None, :, :2], axis=-1) + np.eye(n) * 1e9  # (n, n)
+            if d.min() < MIN_BOX_SEPARATION:
+                raise GantryValueError(
+                    f"options['objects']: box centres must be at least {MIN_BOX_SEPARATION} m apart; "
+                    f"closest {d.min():.4f} m"
+                )
+            objects = v
+        if options and options.get("object_yaws") is not None:
+            v = np.asarray(options["object_yaws"], dtype=np.float64) if _numeric(options["object_yaws"]) else None
+            if v is None or v.shape != (n,) or not (np.all(v >= -math.pi) and np.all(v < math.pi)):
+                raise GantryValueError(
+                    f"options['object_yaws'] must be {n} numbers in [-pi, pi) [rad]; got {options['object_yaws']!r}"
+                )
+            yaws = v
+        target = self._option_vector(options, "target", TARGET_LOW, TARGET_HIGH)
+        if target is not None and objects is not None:
+            d = float(np.min(np.linalg.norm(objects[:, :2] - target[:2], axis=-1)))
+            if d < MIN_TARGET_SEPARATION:
+                raise GantryValueError(
+                    f"options['target'] must be at least {MIN_TARGET_SEPARATION} m from every box; closest {d:.4f} m"
+                )
+        return objects, yaws, target
+
+    def reset(self, np_random: np.random.Generator, options: Mapping[str, Any] | None) -> None:
+        objects, yaws, target = self._options(options)
+        n = self.n
+        for _ in range(100):  # a target first (given or drawn), then boxes around it; redraw if crowded
+            t = target if target is not None else np.array([*np_random.uniform(FLOOR_LOW, FLOOR_HIGH), 0.0])
+            if objects is not None:
+                if (
+                    target is not None
+                    or np.min(np.linalg.norm(objects[:, :2] - t[:2], axis=-1)) >= MIN_TARGET_SEPARATION
+                ):
+                    break
+                continue
+            xy: list[FloatArray] = []
+            for _ in range(1000):
+                c = np_random.uniform(FLOOR_LOW, FLOOR_HIGH)
+                if np.linalg.norm(c - t[:2]) < MIN_TARGET_SEPARATION:
+                    continue
+                if any(np.linalg.norm(c - e) < MIN_BOX_SEPARATION for e in xy):
+                    continue
+                xy.append(c)
+                if len(xy) == n:
+                    break
+            if len(xy) == n:
+                break
+        else:
+            raise GantryValueError("no room for the boxes around the target")  # pragma: no cover
+        boxes = objects if objects is not None else np.array([[x, y, H] for x, y in xy])
+        if yaws is None:
+            yaws = np_random.uniform(-math.pi, math.pi, size=n)
+        self.target = t
+        self.goal = stack_targets(t, n)
+        d = self.sim.data
+        for k in range(n):
+            d.qpos[self.qpos_adr[k]] = np.concatenate([boxes[k], quat_from_yaw(float(yaws[k]))])
+            d.qvel[self.qvel_adr[k]] = 0.0
+        self.sim.set_target_marker(self.goal[-3:])
+
+    # --- observation and info -------------------------------------------------------------------
+    def observe(self, obs: FloatArray, p_tcp: FloatArray) -> None:
+        L = self.obs
+        d = self.sim.data
+        for k in range(self.n):
+            b = box_name(k)
+            qpos = d.qpos[self.qpos_adr[k]]  # (7,) position, quaternion (w, x, y, z)
+            qvel = d.qvel[self.qvel_adr[k]]  # (6,) linear, angular
+            obs[L[f"{b}_pos"]] = qpos[:3]
+            obs[L[f"{b}_quat"]] = qpos[3:7] if qpos[3] >= 0 else -qpos[3:7]
+            obs[L[f"{b}_linvel"]] = qvel[:3]
+            obs[L[f"{b}_angvel"]] = qvel[3:6]
+            obs[L[f"{b}_rel_tcp"]] = qpos[:3] - p_tcp
+        obs[L["target_pos"]] = self.target
+
+    def achieved_goal(self, p_tcp: FloatArray) -> FloatArray:
+        d = self.sim.data
+        return np.concatenate([d.qpos[self.qpos_adr[k]][:3] for k in range(self.n)])
+
+    def step_info(self, obs: FloatArray, achieved: FloatArray) -> dict[str, Any]:
+        """Goal-independent per-step facts: which box is held, each box's distance to the tcp, the fastest box."""
+        L = self.obs
+        info: dict[str, Any] = {}
+        held = 0.0
+        speed = 0.0
+        for k in range(self.n):
+            b = box_name(k)
+            g = float(grasped_box(L, obs, k))
+            held = max(held, g)
+            info[f"grasped_{k}"] = g
+            info[f"tcp_distance_{k}"] = float(np.linalg.norm(L.get(obs, f"{b}_rel_tcp")))
+            speed = max(speed, float(np.linalg.norm(L.get(obs, f"{b}_linvel"))))
+        info["grasped"] = held
+        info["max_box_speed"] = speed
+        return info
+
+    # --- success and reward ---------------------------------------------------------------------
+    def _box_distances(self, achieved_goal: FloatArray, desired_goal: FloatArray) -> FloatArray:
+        a = np.asarray(achieved_goal, dtype=np.float64)
+        g = np.asarray(desired_goal, dtype=np.float64)
+        if a.shape[-1] != self.goal_size or g.shape[-1] != self.goal_size:
+            raise GantryValueError(
+                f"goals must have {self.goal_size} numbers in the last axis; got {a.shape} and {g.shape}"
+            )
+        diff = (a - g).reshape(*np.broadcast_shapes(a.shape, g.shape)[:-1], self.n, 3)
+        return np.linalg.norm(diff, axis=-1)  # (..., n)
+
+    def _success(self, d: FloatArray, info: Any) -> FloatArray:
+        shape = d.shape[:-1]
+        placed = np.all(d < self.distance_threshold, axis=-1)
+        rest = info_column(info, "max_box_speed", shape) < REST_SPEED
+        free = info_column(info, "grasped", shape) < 0.5
+        return (placed & rest & free) * 1.0
+
+    def success(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Mapping[str, Any]) -> float:
+        """Every box within the threshold of its place, every box at rest, the gripper holding none."""
+        return float(self._success(self._box_distances(achieved_goal, desired_goal), info))
+
+    def compute_reward(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Any) -> FloatArray:
+        if self.reward_type == "sparse":
+            return self._success(self._box_distances(achieved_goal, desired_goal), info) - 1.0
+        terms = self.compute_terms(achieved_goal, desired_goal, info)
+        return np.sum(list(terms.values()), axis=0)
+
+    def compute_terms(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Any) -> dict[str, FloatArray]:
+        """Staged on the box k to move now (the lowest not within the threshold of its place, or the one
+        held): reach -w|box k - tcp|; grasp +w while box k is held; lift +w * lifted fraction of 5 cm of
+        box k while held; carry -w|box k - its place| while held; place -w * sum of every box's distance
+        to its place; released +w once every box is in place and none held; standing +w on success."""
+        d = self._box_distances(achieved_goal, desired_goal)  # (..., n)
+        shape = d.shape[:-1]
+        n = self.n
+        w = self.weights
+        a = np.broadcast_to(np.asarray(achieved_goal, dtype=np.float64), (*shape, 3 * n)).reshape(*shape, n, 3)
+        grasped = np.stack([info_column(info, f"grasped_{k}", shape) for k in range(n)], axis=-1)  # (..., n)
+        tcp_d = np.stack([info_column(info, f"tcp_distance_{k}", shape) for k in range(n)], axis=-1)
+        placed = d < self.distance_threshold
+        stage = np.sum(np.cumprod(placed, axis=-1), axis=-1)  # (...) boxes in place from the bottom
+        any_held = np.any(grasped > 0.5, axis=-1)
+        held_k = np.argmax(grasped > 0.5, axis=-1)
+        k = np.where(any_held, held_k, np.minimum(stage, n - 1))  # (...)
+        active = any_held | (stage < n)  # something still to move
+        pick = np.expand_dims(k, -1)
+
+        def of_k(x: FloatArray) -> FloatArray:
+            return np.take_along_axis(x, pick, axis=-1)[..., 0]
+
+        held = of_k(grasped) * active
+        lift = np.clip((of_k(a[..., 2]) - H) / LIFT_HEIGHT, 0.0, 1.0) * held
+        all_placed = np.all(placed, axis=-1)
+        return {
+            "reach": -w["reach"] * of_k(tcp_d) * active,
+            "grasp": w["grasp"] * held,
+            "lift": w["lift"] * lift,
+            "carry": -w["carry"] * held * of_k(d),
+            "place": -w["place"] * np.sum(d, axis=-1),
+            "released": w["released"] * (all_placed & ~any_held),
+            "standing": w["standing"] * self._success(d, info),
+        }
+
+
+def _numeric(v: Any) -> bool:
+    """Whether ``v`` converts to a float array (no text, no None inside)."""
+    try:
+        a = np.asarray(v, dtype=np.float64)
+    except (TypeError, ValueError):
+        return False
+    return a.dtype == np.float64
