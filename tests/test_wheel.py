@@ -24,7 +24,19 @@ from gantry_env.model import constants as C
 
 REPO = Path(__file__).resolve().parent.parent
 MJCF_FILES = (C.GANTRY_XML, C.SCENE_XML, C.GANTRY_V1_XML, C.SCENE_V1_XML)
-HEAVY_MODULES = ("torch", "stable_baselines3", "sb3_contrib", "tensorboard", "matplotlib", "imageio", "ray", "minari", "jax", "h5py", "pyarrow")
+HEAVY_MODULES = (
+    "torch",
+    "stable_baselines3",
+    "sb3_contrib",
+    "tensorboard",
+    "matplotlib",
+    "imageio",
+    "ray",
+    "minari",
+    "jax",
+    "h5py",
+    "pyarrow",
+)
 
 # Run in the installed copy: where the package and its assets are, and whether mujoco loads them.
 PROBE = f"""
