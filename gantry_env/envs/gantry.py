@@ -234,6 +234,8 @@ class GantryEnv(MujocoEnv):
         self.task.reset(self.np_random, options)
         mujoco.mj_forward(self.model, self.data)
         obs, info = self._observe()
+        if self.version >= 1:
+            info["physics_unstable"] = False  # the same key as every step's
         if self.render_mode == "human":
             self.render()
         return obs, info
