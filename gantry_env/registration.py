@@ -17,6 +17,7 @@ from gantry_env.envs.robot import ROBOT_VERSIONS, check_version, control_types
 from gantry_env.envs.tasks import REWARD_TYPES, Task, add_task
 from gantry_env.envs.tasks.pick_and_place import PickAndPlace
 from gantry_env.envs.tasks.reach import Reach
+from gantry_env.envs.tasks.stack import Stack
 from gantry_env.errors import GantryValueError
 
 ENTRY_POINT = "gantry_env.envs.gantry:GantryEnv"
@@ -32,6 +33,8 @@ ENV_TABLE: tuple[tuple[str, type[Task], str, tuple[int, ...]], ...] = (
     ("ReachDense", Reach, "dense", (0, 1)),
     ("PickAndPlace", PickAndPlace, "sparse", (0, 1)),
     ("PickAndPlaceDense", PickAndPlace, "dense", (0, 1)),
+    ("Stack", Stack, "sparse", (1,)),
+    ("StackDense", Stack, "dense", (1,)),
 )
 
 #: id -> (kwargs, max_episode_steps) of every id registered through :func:`register_task`

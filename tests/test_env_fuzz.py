@@ -19,12 +19,13 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium
+import mujoco
 import numpy as np
 import pytest
 
 import gantry_env
 from gantry_env.envs.robot import ROBOT_OBS
-from gantry_env.envs.tasks import pick_and_place
+from gantry_env.envs.tasks import pick_and_place, stack
 from gantry_env.model import constants as C
 from gantry_env.registration import control_types_of
 
@@ -69,6 +70,11 @@ def _reset(env: gymnasium.Env, rng: np.random.Generator) -> None:
         xy = home_tcp[:2] if rng.uniform() < 0.5 else rng.uniform(pick_and_place.FLOOR_LOW, pick_and_place.FLOOR_HIGH)
         xy = np.clip(xy, pick_and_place.FLOOR_LOW, pick_and_place.FLOOR_HIGH)
         options = {"object": np.array([*xy, C.OBJECT_HALF_SIZE])}
+        if u.task.name == "stack":  # box 0 there, the others in a row beside it
+            row = np.array([0.0, stack.MIN_BOX_SEPARATION + 0.01])  # [m] from one box to the next
+            n = u.task.n
+            xy = np.clip(xy, pick_and_place.FLOOR_LOW, pick_and_place.FLOOR_HIGH - (n - 1) * row)
+            options = {"objects": np.array([[*(xy + k * row), C.OBJECT_HALF_SIZE] for k in range(n)])}
     env.reset(seed=int(rng.integers(2**31)), options=options)
 
 
@@ -83,6 +89,8 @@ def fuzz(env_id: str, control_type: str, n_steps: int, seed: int) -> dict[str, f
     z_min_allowed = C.OBJECT_HALF_SIZE - FLOOR_TOL
     stats = {"box_z_min": np.inf, "q_excess_max": 0.0, "penetration_max": 0.0}
     data, model = env.data, env.model
+    free = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]  # every box
+    box_qpos = [int(model.jnt_qposadr[j]) for j in free]
     _reset(env, rng)
     episode_left = int(rng.integers(20, 400))
     for step in range(n_steps):
@@ -106,8 +114,8 @@ def fuzz(env_id: str, control_type: str, n_steps: int, seed: int) -> dict[str, f
         )
         f = sim.finger_q
         assert ((f >= f_low) & (f <= f_high)).all(), f"finger out of range at {where}: {f.tolist()}"
-        if sim.has_object:
-            p = sim.object_qpos[:3]
+        for adr in box_qpos:
+            p = data.qpos[adr : adr + 3]
             assert abs(p[0]) < WORLD_HALF_WIDTH and abs(p[1]) < WORLD_HALF_WIDTH, f"box left the world at {where}: {p}"
             assert p[2] > z_min_allowed, f"box sank into the floor at {where}: z={p[2]:.4f} m"
             assert p[2] < 3.0, f"box flew away at {where}: {p}"

@@ -21,7 +21,7 @@ import pytest
 
 import gantry_env
 from gantry_env.envs import GantryEnv
-from gantry_env.envs.tasks import pick_and_place, reach
+from gantry_env.envs.tasks import pick_and_place, reach, stack
 from gantry_env.model import constants as C
 from gantry_env.policies import make_scripted_policy
 from gantry_env.registration import control_types_of
@@ -151,7 +151,7 @@ def test_spaces(env_id: str, control_type: str) -> None:
     for a in random_actions(env.action_space, 20, seed=1):
         obs, *_ = env.step(a)
         assert obs in env.observation_space
-    assert env.spec.max_episode_steps == {"reach": 100, "pick_and_place": 200}[task_of(env_id)]
+    assert env.spec.max_episode_steps == {"reach": 100, "pick_and_place": 200, "stack": 600}[task_of(env_id)]
 
 
 # --------------------------------------------------------------------------------------------------
@@ -203,12 +203,36 @@ def test_reset_does_not_depend_on_history(env_id: str, control_type: str) -> Non
 def _valid_options(task: str) -> dict[str, np.ndarray]:
     if task == "reach":
         return {"goal": np.array([0.31, -0.27, 0.13])}
+    if task == "stack":  # 2 boxes (the default n_boxes)
+        return {
+            "objects": np.array([[0.5, -0.3, C.OBJECT_HALF_SIZE], [0.3, 0.3, C.OBJECT_HALF_SIZE]]),
+            "object_yaws": np.array([0.3, -1.0]),
+            "target": np.array([-0.4, 0.2, 0.0]),
+        }
     return {"goal": np.array([-0.4, 0.2, 0.11]), "object": np.array([0.5, -0.3, C.OBJECT_HALF_SIZE])}
+
+
+def _goal_of(task: str, opts: dict[str, np.ndarray]) -> np.ndarray:
+    """The desired goal ``reset(options=opts)`` must give."""
+    if task == "stack":  # the box centres stacked on the target footprint, box 0 at the bottom
+        h = C.OBJECT_HALF_SIZE
+        t = opts["target"]
+        return np.concatenate([[t[0], t[1], (2 * k + 1) * h] for k in range(len(opts["objects"]))])
+    return opts["goal"]
+
+
+def _moved_marker_options(task: str, opts: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """``opts`` with the goal (the stack's target) somewhere else, boxes where they were."""
+    if task == "stack":
+        return dict(opts, target=np.array([-0.4, -0.45, 0.0]))
+    return dict(opts, goal=np.array([-0.4, -0.45, 0.1]))
 
 
 def _regions(task: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     if task == "reach":
         return {"goal": (reach.GOAL_LOW, reach.GOAL_HIGH)}
+    if task == "stack":
+        return {"target": (stack.TARGET_LOW, stack.TARGET_HIGH)}
     return {
         "goal": (pick_and_place.GOAL_LOW, pick_and_place.GOAL_HIGH),
         "object": (pick_and_place.OBJECT_LOW, pick_and_place.OBJECT_HIGH),
@@ -219,22 +243,33 @@ def _regions(task: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
 def test_reset_options_set_exactly(env_id: str, control_type: str) -> None:
     env = make(env_id, control_type)
     u = env.unwrapped
-    opts = _valid_options(task_of(env_id))
+    task = task_of(env_id)
+    opts = _valid_options(task)
+    goal = _goal_of(task, opts)
     obs, info = env.reset(seed=0, options=opts)
-    np.testing.assert_array_equal(obs["desired_goal"], opts["goal"])
-    np.testing.assert_array_equal(u.model.site_pos[u.sim.site_target], opts["goal"])
-    np.testing.assert_array_equal(u.data.site_xpos[u.sim.site_target], opts["goal"])  # marker after mj_forward
+    np.testing.assert_array_equal(obs["desired_goal"], goal)
+    marker = goal[-3:]  # the stack's marker: the top box's place
+    np.testing.assert_array_equal(u.model.site_pos[u.sim.site_target], marker)
+    np.testing.assert_array_equal(u.data.site_xpos[u.sim.site_target], marker)  # marker after mj_forward
     if "object" in opts:
         np.testing.assert_array_equal(obs["achieved_goal"], opts["object"])
         np.testing.assert_array_equal(u.sim.object_qpos[:3], opts["object"])
         np.testing.assert_array_equal(u.sim.object_qvel, 0.0)
         np.testing.assert_array_equal(u.obs_layout.get(obs["observation"], "object_pos"), opts["object"])
+    if "objects" in opts:
+        np.testing.assert_array_equal(obs["achieved_goal"], opts["objects"].ravel())
+        for k, (pos, yaw) in enumerate(zip(opts["objects"], opts["object_yaws"], strict=True)):
+            b = stack.box_name(k)
+            np.testing.assert_array_equal(u.obs_layout.get(obs["observation"], f"{b}_pos"), pos)
+            quat = u.obs_layout.get(obs["observation"], f"{b}_quat")
+            assert pick_and_place.box_yaw(quat) == pytest.approx(yaw, abs=1e-12)
+        np.testing.assert_array_equal(u.obs_layout.get(obs["observation"], "target_pos"), opts["target"])
     # the goal stays through the episode; the same options with another seed give the same scene
     for a in random_actions(env.action_space, 5, seed=0):
         obs, *_ = env.step(a)
-    np.testing.assert_array_equal(obs["desired_goal"], opts["goal"])
+    np.testing.assert_array_equal(obs["desired_goal"], goal)
     obs2, _ = env.reset(seed=99, options=opts)
-    np.testing.assert_array_equal(obs2["desired_goal"], opts["goal"])
+    np.testing.assert_array_equal(obs2["desired_goal"], goal)
     # options=None and an empty dict draw at random, like no options
     o_none, _ = env.reset(seed=3, options=None)
     o_empty, _ = env.reset(seed=3, options={})
@@ -242,14 +277,49 @@ def test_reset_options_set_exactly(env_id: str, control_type: str) -> None:
     assert_same_obs(o_none, o_plain)
     assert_same_obs(o_empty, o_plain)
     # the corners of the documented regions are accepted
-    for key, (low, high) in _regions(task_of(env_id)).items():
+    for key, (low, high) in _regions(task).items():
         for corner in (low, high):
             o, _ = env.reset(seed=0, options={key: corner})
+            if key == "target":  # the stack's footprint: the goal stands on it
+                np.testing.assert_array_equal(o["desired_goal"], _goal_of(task, dict(opts, target=corner)))
+                continue
             got = o["desired_goal"] if key == "goal" else o["achieved_goal"]
             np.testing.assert_array_equal(got, corner)
 
 
+def _invalid_stack_options() -> list[tuple[str, Any]]:
+    h = C.OBJECT_HALF_SIZE
+    good = _valid_options("stack")
+    boxes = good["objects"]
+    return [
+        ("unknown-key", {"goal": [0.1, 0.1, 0.1]}),
+        ("not-a-dict", [("target", [0.1, 0.1, 0.0])]),
+        ("objects-one-box", {"objects": boxes[:1]}),
+        ("objects-three-boxes", {"objects": np.vstack([boxes, [[-0.6, -0.4, h]]])}),
+        ("objects-shape-2x2", {"objects": boxes[:, :2]}),
+        ("objects-flat", {"objects": boxes.ravel()}),
+        ("objects-nan", {"objects": np.where(np.eye(2, 3, dtype=bool), np.nan, boxes)}),
+        ("objects-text", {"objects": "two boxes"}),
+        ("objects-in-air", {"objects": boxes + np.array([0.0, 0.0, 0.1])}),
+        ("objects-outside", {"objects": boxes + np.array([1.0, 0.0, 0.0])}),
+        ("objects-touching", {"objects": np.array([[0.5, -0.3, h], [0.5 + 2 * h, -0.3, h]])}),
+        ("yaws-shape", {"object_yaws": [0.1, 0.2, 0.3]}),
+        ("yaws-scalar", {"object_yaws": 0.1}),
+        ("yaws-pi", {"object_yaws": [0.0, np.pi]}),
+        ("yaws-nan", {"object_yaws": [np.nan, 0.0]}),
+        ("yaws-text", {"object_yaws": ["a", "b"]}),
+        ("target-in-air", {"target": [0.0, 0.0, 0.05]}),
+        ("target-outside", {"target": stack.TARGET_HIGH + np.array([0.1, 0.0, 0.0])}),
+        ("target-nan", {"target": [np.nan, 0.0, 0.0]}),
+        ("target-shape-2", {"target": [0.1, 0.1]}),
+        ("target-near-a-box", dict(good, target=boxes[0] * np.array([1.0, 1.0, 0.0]) + np.array([0.3, 0.0, 0.0]))),
+        ("good-target-bad-objects", {"target": good["target"], "objects": boxes - np.array([0.0, 0.0, 1.0])}),
+    ]
+
+
 def _invalid_options(task: str) -> list[tuple[str, Any]]:
+    if task == "stack":
+        return _invalid_stack_options()
     regions = _regions(task)
     low, high = regions["goal"]
     bad: list[tuple[str, Any]] = [
@@ -341,7 +411,7 @@ def _collect(env: gymnasium.Env, n: int, seed: int) -> tuple[np.ndarray, np.ndar
 def test_compute_reward_batched_equals_per_sample(env_id: str, control_type: str) -> None:
     env = make(env_id, control_type)
     u = env.unwrapped
-    n = 120 if task_of(env_id) == "pick_and_place" else 40
+    n = {"pick_and_place": 120, "stack": 240}.get(task_of(env_id), 40)
     ag, dg, infos, rewards = _collect(env, n, seed=2)
     # the reward step() returned is compute_reward of what it observed
     for i in range(n):
@@ -350,7 +420,7 @@ def test_compute_reward_batched_equals_per_sample(env_id: str, control_type: str
     # array (as SB3's HerReplayBuffer passes them) or as a list
     rng = np.random.default_rng(0)
     relabel = np.concatenate(
-        [ag[rng.permutation(n)][: n // 2], dg[: n - n // 2] + rng.normal(0, 0.05, (n - n // 2, 3))]
+        [ag[rng.permutation(n)][: n // 2], dg[: n - n // 2] + rng.normal(0, 0.05, (n - n // 2, ag.shape[1]))]
     )
     relabel[::5] = ag[::5]  # some exact hits: success under any threshold
     info_arr = np.array(infos, dtype=object)
@@ -364,10 +434,10 @@ def test_compute_reward_batched_equals_per_sample(env_id: str, control_type: str
     np.testing.assert_allclose(batch_w, per_sample, rtol=0, atol=1e-12)
     # two leading batch dimensions
     batch_2d = np.asarray(
-        u.compute_reward(ag.reshape(2, n // 2, 3), relabel.reshape(2, n // 2, 3), info_arr.reshape(2, n // 2))
+        u.compute_reward(ag.reshape(2, n // 2, -1), relabel.reshape(2, n // 2, -1), info_arr.reshape(2, n // 2))
     )
     np.testing.assert_allclose(batch_2d.ravel(), per_sample, rtol=0, atol=1e-12)
-    if task_of(env_id) == "pick_and_place":
+    if task_of(env_id) in ("pick_and_place", "stack"):
         assert any(i["grasped"] for i in infos), "the scripted rollout never grasped: the test covers too little"
 
 
@@ -375,13 +445,19 @@ def test_compute_reward_batched_equals_per_sample(env_id: str, control_type: str
 def test_sparse_reward_and_success(env_id: str) -> None:
     env = make(env_id, "ee")
     u = env.unwrapped
-    ag, dg, infos, rewards = _collect(env, 120 if task_of(env_id) == "pick_and_place" else 40, seed=1)
+    task = task_of(env_id)
+    ag, dg, infos, rewards = _collect(env, {"pick_and_place": 120, "stack": 300}.get(task, 40), seed=1)
     assert set(rewards) <= {0.0, -1.0}
     assert set(rewards) == {0.0, -1.0}, "the rollout should contain both failures and successes"
     for a, d, info, r in zip(ag, dg, infos, rewards, strict=True):
         dist = float(np.linalg.norm(a - d))
         assert info["distance"] == pytest.approx(dist, abs=1e-12)
-        assert info["is_success"] == float(dist < u.task.distance_threshold)
+        if task == "stack":  # every box in its place, all at rest, none held
+            per_box = np.linalg.norm((a - d).reshape(-1, 3), axis=1)
+            ok = (per_box < u.task.distance_threshold).all() and info["max_box_speed"] < stack.REST_SPEED
+            assert info["is_success"] == float(ok and not info["grasped"])
+        else:
+            assert info["is_success"] == float(dist < u.task.distance_threshold)
         assert r == info["is_success"] - 1.0
 
 
@@ -392,6 +468,16 @@ def test_success_threshold_boundary(env_id: str, threshold: float) -> None:
     env = make(env_id, "ee", distance_threshold=threshold)
     u = env.unwrapped
     base = _valid_options(task_of(env_id))
+    if task_of(env_id) == "stack":  # the goal is not an option: the boundary on one box's relabelled goal
+        obs, info = env.reset(seed=0, options=base)
+        ag = obs["achieved_goal"]
+        assert info["is_success"] == 0.0  # the boxes lie apart
+        for k in range(len(ag) // 3):
+            for factor, success in ((0.9, 1.0), (1.1, 0.0)):
+                goal = ag.copy()
+                goal[3 * k] += threshold * factor
+                assert float(u.compute_reward(ag, goal, info)) == success - 1.0
+        return
     obs, _ = env.reset(seed=0, options=base)
     ag = obs["achieved_goal"].copy()
     direction = np.array([-np.sign(ag[0]) or 1.0, 0.0, 0.0])  # towards the centre: stays in the goal region
@@ -409,13 +495,14 @@ def test_success_threshold_boundary(env_id: str, threshold: float) -> None:
 def test_dense_reward_is_sum_of_terms(env_id: str, control_type: str) -> None:
     env = make(env_id, control_type)
     u = env.unwrapped
-    _, _, infos, rewards = _collect(env, 120 if task_of(env_id) == "pick_and_place" else 30, seed=3)
+    _, _, infos, rewards = _collect(env, {"pick_and_place": 120, "stack": 240}.get(task_of(env_id), 30), seed=3)
     expected_keys = {f"reward_{t}" for t in u.task.reward_terms}
+    bonuses = ("reward_grasp", "reward_lift", "reward_released", "reward_standing")  # the positive terms
     for info, r in zip(infos, rewards, strict=True):
         keys = {k for k in info if k.startswith("reward_")}
         assert keys == expected_keys
         assert r == pytest.approx(sum(info[k] for k in keys), abs=1e-12)
-        assert r <= max(0.0, info.get("reward_grasp", 0.0) + info.get("reward_lift", 0.0)) + 1e-12
+        assert r <= max(0.0, sum(info.get(k, 0.0) for k in bonuses)) + 1e-12
     assert len(set(rewards)) > 5, "a dense reward should vary along a rollout"
 
 
@@ -491,7 +578,10 @@ def test_out_of_range_actions_are_clipped(env_id: str, control_type: str) -> Non
     [
         ({"control_type": "cartesian"}, ["ee", "joints"]),
         ({"reward_type": "shaped"}, ["sparse", "dense"]),
-        ({"task": "stack"}, ["reach", "pick_and_place"]),
+        ({"task": "juggle"}, ["reach", "pick_and_place", "stack"]),
+        ({"task": "stack", "version": 1, "n_boxes": 4}, ["n_boxes", "(2, 3)"]),
+        ({"task": "stack", "version": 1, "n_boxes": 2.0}, ["n_boxes", "(2, 3)"]),
+        ({"task": "stack", "version": 0}, ["version"]),
         ({"render_mode": "window"}, ["rgb_array", "depth_array"]),
         ({"task": "reach", "grasp_weight": 1.0}, ["distance_weight"]),
         (
@@ -553,7 +643,7 @@ def test_render_rgb_array(env_id: str) -> None:
     assert isinstance(frame, np.ndarray) and frame.shape == (height, width, 3) and frame.dtype == np.uint8
     assert frame.std() > 10.0 and len(np.unique(frame.reshape(-1, 3), axis=0)) > 50, "blank frame"
     # the goal marker moves: a few pixels change a lot, the rest of the picture stays
-    env.reset(seed=0, options=dict(opts, goal=np.array([-0.4, -0.45, 0.1])))
+    env.reset(seed=0, options=_moved_marker_options(task_of(env_id), opts))
     frame2 = env.render()
     changed = np.abs(frame.astype(int) - frame2.astype(int)).max(axis=-1) > 40
     assert changed.sum() >= 10, "moving the goal marker did not change the picture"

@@ -25,6 +25,7 @@ GOAL = np.array([-0.4, 0.3, 0.1])  # [m]
 DENSE_TERMS = {
     "GantryReach": {"reward_distance"},
     "GantryPickAndPlace": {f"reward_{t}" for t in ("reach", "grasp", "lift", "carry", "place")},
+    "GantryStack": {f"reward_{t}" for t in ("reach", "grasp", "lift", "carry", "place", "released", "standing")},
 }
 
 
@@ -193,13 +194,18 @@ def test_observation_table_is_contiguous_and_sizes() -> None:
         space = env.observation_space
         assert isinstance(space, gym.spaces.Dict)
         assert set(space.spaces) == {"observation", "achieved_goal", "desired_goal"}
-        n = (sizes if version == 0 else v1_sizes)[
-            "GantryReach" if env_id.startswith("GantryReach") else "GantryPickAndPlace"
-        ]
+        if env_id.startswith("GantryStack"):  # v1 only: the robot's, then 2 boxes like pick-and-place's, the target
+            box = sizes["GantryPickAndPlace"] - sizes["GantryReach"]
+            n, goal_size = v1_sizes["GantryReach"] + 2 * box + 3, 6
+        else:
+            n = (sizes if version == 0 else v1_sizes)[
+                "GantryReach" if env_id.startswith("GantryReach") else "GantryPickAndPlace"
+            ]
+            goal_size = 3
         assert space["observation"].shape == (n,), env_id
         for key in ("observation", "achieved_goal", "desired_goal"):
             assert space[key].dtype == np.float64, (env_id, key)
-        assert space["achieved_goal"].shape == space["desired_goal"].shape == (3,)
+        assert space["achieved_goal"].shape == space["desired_goal"].shape == (goal_size,)
         obs, _ = env.reset(seed=0)
         assert obs["observation"].shape == (n,) and space.contains(obs)
         env.close()

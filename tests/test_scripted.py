@@ -54,7 +54,8 @@ def test_scripted_policy_succeeds(env_id: str, control_type: str) -> None:
             success, first, distance, steps = _run_episode(env, policy, seed)
             assert steps == limit
             assert success, f"{env_id} {control_type} seed {seed}: final distance {distance:.4f} m"
-            assert distance < threshold
+            # every box of the goal within the threshold: the whole goal vector within sqrt(boxes) x it
+            assert distance < threshold * np.sqrt(env.unwrapped.task.goal_size / 3)
             # a wide margin to the limit: the scripted policy is the baseline the limits were set by
             assert first is not None and first <= 0.75 * limit, f"seed {seed}: first success at step {first}"
     finally:
