@@ -86,8 +86,8 @@ class GantryEnv(MujocoEnv):
 
     ## Arguments
     ``task``, ``control_type`` (v0 "ee" | "joints"; v1 also "ee_pose"), ``reward_type`` ("sparse" |
-    "dense"), ``version`` (set by the id),
-    ``distance_threshold`` [m] (0.05), one ``<term>_weight`` per dense term, ``render_mode``,
+    "dense"), ``version`` (set by the id), ``distance_threshold`` [m] (None: the task's default, 0.05;
+    stack 0.03), one ``<term>_weight`` per dense term, a task's own arguments (stack: ``n_boxes``), ``render_mode``,
     ``width``, ``height``, ``camera_name`` / ``camera_id``, ``default_camera_config``, ``frame_skip``
     (16 x 2.5 ms = 40 ms), ``max_geom``, ``visual_options``.
 
@@ -105,7 +105,7 @@ class GantryEnv(MujocoEnv):
         task: str = "reach",
         control_type: str = "ee",
         reward_type: str = "sparse",
-        distance_threshold: float = 0.05,
+        distance_threshold: float | None = None,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 480,
@@ -125,9 +125,9 @@ class GantryEnv(MujocoEnv):
             raise GantryValueError(f"render_mode must be None or one of {RENDER_MODES}; got {render_mode!r}")
         if not (isinstance(frame_skip, int | np.integer) and frame_skip >= 1):
             raise GantryValueError(f"frame_skip must be a positive integer; got {frame_skip!r}")
-        self.task: Task = task_cls(
-            reward_type=reward_type, distance_threshold=distance_threshold, version=self.version, **task_kwargs
-        )
+        if distance_threshold is not None:  # else the task's own default
+            task_kwargs["distance_threshold"] = distance_threshold
+        self.task: Task = task_cls(reward_type=reward_type, version=self.version, **task_kwargs)
         self.obs_layout = self.task.obs
         if camera_id is None and camera_name is None:
             camera_name = C.CAMERA_OVERVIEW
