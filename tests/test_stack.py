@@ -124,6 +124,22 @@ def test_options_for_three_boxes_and_their_errors() -> None:
         np.testing.assert_array_equal(env.unwrapped.data.qpos, state)
 
 
+def test_given_boxes_get_a_target_far_from_each() -> None:
+    """Boxes given, target drawn: at least 0.4 m from every box, even where few places are left."""
+    env = gym.make("GantryStack-v1", n_boxes=3)
+    L = env.unwrapped.obs_layout
+    spread = np.array([[-0.55, 0.0, H], [0.0, 0.0, H], [0.55, 0.0, H]])  # leaves only the floor's edges
+    targets = []
+    for seed in range(20):
+        obs, _ = env.reset(seed=seed, options={"objects": spread})
+        np.testing.assert_array_equal(obs["achieved_goal"], spread.ravel())
+        t = L.get(obs["observation"], "target_pos")
+        assert np.linalg.norm(spread[:, :2] - t[:2], axis=-1).min() >= stack.MIN_TARGET_SEPARATION
+        assert (t[:2] >= stack.FLOOR_LOW).all() and (t[:2] <= stack.FLOOR_HIGH).all()
+        targets.append(t.copy())
+    assert len({tuple(t) for t in targets}) > 10  # drawn, not one fixed place
+
+
 # --- success and rewards -----------------------------------------------------------------------------
 def _stacked_env(n: int, reward_type: str = "sparse", **kwargs: Any) -> tuple[gym.Env, dict[str, Any], Any]:
     """An env whose boxes are put (by qpos) onto their places in the stack, then left to settle."""

@@ -245,7 +245,7 @@ class Stack(Task):
         x0, y0, z0 = OBJECT_INITIAL_POS
         for k in range(self.n):
             suffix = "" if k == 0 else f"_{k}"
-            add_box(spec, stiff_grip=True, suffix=suffix, pos=(x0, y0 + MIN_BOX_SEPARATION * k, z0))
+            add_box(spec, stiff=True, suffix=suffix, pos=(x0, y0 + MIN_BOX_SEPARATION * k, z0))
 
     def bind(self, sim: Any) -> None:
         super().bind(sim)
@@ -298,6 +298,11 @@ class Stack(Task):
                 raise GantryValueError(
                     f"options['target'] must be at least {MIN_TARGET_SEPARATION} m from every box; closest {d:.4f} m"
                 )
+        if target is None and objects is not None and not len(_target_places(objects)):
+            raise GantryValueError(
+                f"options['objects']: no place on the floor is {MIN_TARGET_SEPARATION} m from every box for the "
+                "target; give the boxes closer together or give options['target']"
+            )
         return objects, yaws, target
 
     def reset(self, np_random: np.random.Generator, options: Mapping[str, Any] | None) -> None:
@@ -306,12 +311,10 @@ class Stack(Task):
         for _ in range(100):  # a target first (given or drawn), then boxes around it; redraw if crowded
             t = target if target is not None else np.array([*np_random.uniform(FLOOR_LOW, FLOOR_HIGH), 0.0])
             if objects is not None:
-                if (
-                    target is not None
-                    or np.min(np.linalg.norm(objects[:, :2] - t[:2], axis=-1)) >= MIN_TARGET_SEPARATION
-                ):
-                    break
-                continue
+                if target is None and np.min(np.linalg.norm(objects[:, :2] - t[:2], axis=-1)) < MIN_TARGET_SEPARATION:
+                    places = _target_places(objects)  # (k, 2) never empty: check_options saw to it
+                    t = np.array([*places[np_random.integers(len(places))], 0.0])
+                break
             xy: list[FloatArray] = []
             for _ in range(1000):
                 c = np_random.uniform(FLOOR_LOW, FLOOR_HIGH)
@@ -436,6 +439,17 @@ class Stack(Task):
             "released": w["released"] * (all_placed & ~any_held),
             "standing": w["standing"] * self._success(d, info),
         }
+
+
+def _target_places(objects: FloatArray, step: float = 0.02) -> FloatArray:
+    """(k, 2) floor points on a ``step`` [m] grid at least MIN_TARGET_SEPARATION from every box of ``objects`` (n, 3).
+
+    Never empty for 3 boxes or fewer: three 0.4 m discs (1.51 m²) cannot cover the 1.7 m x 1.0 m floor."""
+    xs = np.arange(FLOOR_LOW[0], FLOOR_HIGH[0] + 1e-9, step)
+    ys = np.arange(FLOOR_LOW[1], FLOOR_HIGH[1] + 1e-9, step)
+    grid = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)  # (k, 2)
+    d = np.linalg.norm(grid[:, None, :] - objects[None, :, :2], axis=-1).min(axis=1)  # (k,)
+    return grid[d >= MIN_TARGET_SEPARATION]
 
 
 def _numeric(v: Any) -> bool:
