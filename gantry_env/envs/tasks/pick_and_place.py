@@ -40,13 +40,14 @@ LIFT_HEIGHT = 0.05  # [m] lift that earns the full lift term
 # into the floor (the default 0.02 s let it sink 12 mm); time constant >= 2 timesteps.
 OBJECT_SOLREF = (0.005, 1.0)
 OBJECT_SOLIMP = (0.95, 0.99, 0.001)
+OBJECT_SOLIMP_V1 = (0.99, 0.999, 0.001)  # v1: as stiff as the joint limits (see add_box)
 OBJECT_FRICTION = (1.0, 0.05, 0.001)  # sliding, torsional, rolling: the box on the floor
 OBJECT_RGBA = (0.85, 0.15, 0.15, 1.0)
 OBJECT_INITIAL_POS = (0.5, 0.0, H)  # [m] where the compiled model puts it (every reset moves it)
 
 
 def add_box(
-    spec: mujoco.MjSpec, stiff_grip: bool = False, suffix: str = "", pos: tuple[float, ...] = OBJECT_INITIAL_POS
+    spec: mujoco.MjSpec, stiff: bool = False, suffix: str = "", pos: tuple[float, ...] = OBJECT_INITIAL_POS
 ) -> None:
     """Add the box (a free body) and the contacts of the pads with it to a scene spec.
 
@@ -56,9 +57,10 @@ def add_box(
     The pad-box contact is an explicit pair: its friction is the pads' own (the pads' material is what
     holds the box, whatever the box's friction on the floor), its solver parameters the mean of the
     pads' and the box's (what MuJoCo's default mixing of two equal-priority geoms gives; v0) or, with
-    ``stiff_grip`` (v1), the box's own: in v1 the arm can ram the box into the frame and the floor with
-    its full torque, and the mean let a pad sink 5-6 mm into the box (random-action fuzz), the box's
-    stiffness keeps it under 2.5 mm.
+    ``stiff`` (v1), the box's own. ``stiff`` also gives the box the impedance of the joint limits
+    (``OBJECT_SOLIMP_V1``): in v1 the arm can ram the box into the frame and the floor with its full
+    torque, and with v0's contacts a pad sank 5-7 mm into the box and a box corner 7.6 mm into the
+    floor (random-action fuzz, 100,000 steps); with these the deepest overlap is under 2.5 mm.
     """
     geom_name = C.GEOM_OBJECT + suffix
     body = spec.worldbody.add_body(name=C.BODY_OBJECT + suffix, pos=list(pos))
@@ -75,7 +77,7 @@ def add_box(
         friction=list(OBJECT_FRICTION),
         priority=1,
         solref=list(OBJECT_SOLREF),
-        solimp=[*OBJECT_SOLIMP, 0.5, 2.0],
+        solimp=[*(OBJECT_SOLIMP_V1 if stiff else OBJECT_SOLIMP), 0.5, 2.0],
     )
     body.add_site(name=C.SITE_OBJECT + suffix, size=[0.004, 0.005, 0.005], group=4)
     box = spec.geom(geom_name)
@@ -88,8 +90,8 @@ def add_box(
             geomname2=geom_name,
             condim=max(int(pad.condim), int(box.condim)),
             friction=[slide, slide, spin, roll, roll],
-            solref=list(box.solref if stiff_grip else 0.5 * (np.asarray(pad.solref) + np.asarray(box.solref))),
-            solimp=list(box.solimp if stiff_grip else 0.5 * (np.asarray(pad.solimp) + np.asarray(box.solimp))),
+            solref=list(box.solref if stiff else 0.5 * (np.asarray(pad.solref) + np.asarray(box.solref))),
+            solimp=list(box.solimp if stiff else 0.5 * (np.asarray(pad.solimp) + np.asarray(box.solimp))),
         )
 
 
@@ -227,7 +229,7 @@ class PickAndPlace(Task):
             self.option_keys = ("goal", "object", "object_yaw")
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:
-        add_box(spec, stiff_grip=self.version >= 1)
+        add_box(spec, stiff=self.version >= 1)
 
     def check_options(self, options: Mapping[str, Any]) -> None:
         self._option_vector(options, "object", OBJECT_LOW, OBJECT_HIGH)
