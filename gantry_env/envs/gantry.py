@@ -29,6 +29,7 @@ UNSTABLE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQPOS,
     mujoco.mjtWarning.mjWARN_BADQVEL,
 )
+_UNSTABLE_INDEX = np.array([int(w) for w in UNSTABLE_WARNINGS])
 #: version -> the scene file the task's objects are added to (v1: collisions like the real machine)
 SCENE_FILES = {0: C.SCENE_XML, 1: C.SCENE_V1_XML}
 TARGET_RAMP_CHUNKS = 4  # servo targets move in 4 equal parts per control step (10 ms each)
@@ -273,7 +274,7 @@ class GantryEnv(MujocoEnv):
         MuJoCo's warning counters (``data.warning``) count since the last ``mj_resetData``; a counter
         that grew during the step means the state the episode goes on from is not the one it stepped.
         """
-        n = sum(int(self.data.warning[w].number) for w in UNSTABLE_WARNINGS)
+        n = int(self.data.warning.number[_UNSTABLE_INDEX].sum())
         if n <= self._unstable_warnings:
             return False
         self._unstable_warnings = n

@@ -124,11 +124,10 @@ def tcp_rotation(layout: ObsLayout, obs: FloatArray) -> FloatArray:
     the home yaw (v0, where ``ee`` control keeps it there)."""
     if "tcp_rot" not in layout:
         return R_WORLD_TCP_DOWN
-    c = layout.get(obs, "tcp_rot")  # (6,) columns x and y
-    x, y = c[:3], c[3:]
-    R = np.empty((3, 3))
-    R[:, 0], R[:, 1], R[:, 2] = x, y, np.cross(x, y)
-    return R
+    x0, x1, x2, y0, y1, y2 = (float(v) for v in layout.get(obs, "tcp_rot"))  # columns x and y
+    return np.array(  # (3, 3) the third column z = x cross y (written out: np.cross costs ~15 us)
+        [[x0, y0, x1 * y2 - x2 * y1], [x1, y1, x2 * y0 - x0 * y2], [x2, y2, x0 * y1 - x1 * y0]]
+    )
 
 
 def down_at_yaw(yaw: float) -> FloatArray:
