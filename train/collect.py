@@ -34,9 +34,11 @@ import sys
 import warnings
 from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 import numpy as np
+
+from train import cli
 
 PROG = "python -m train.collect"
 #: what the dataset's ``requirements`` name: recover_environment() warns when it is not installed
@@ -45,13 +47,8 @@ REQUIREMENT = "gantry-env>={version}"
 MINARI_NOTES = r"`(author|author_email|code_permalink|eval_env)` is set to None"
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:  # one line, not usage + message
-        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
-
-
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog=PROG, description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = cli.parser(PROG, __doc__)
     p.add_argument("--env", required=True, help="env id (one of gantry_env.ENV_IDS)")
     p.add_argument("--policy", default="scripted", help="'scripted' (default) or the path of an SB3 model .zip")
     p.add_argument("--episodes", type=int, required=True, help="number of episodes")
@@ -324,13 +321,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as e:  # every failure is one line on stderr (--debug: the traceback)
         if args.debug:
             raise
-        from gantry_env.errors import GantryError
-
-        msg = " ".join(str(e).split()) or type(e).__name__
-        if not isinstance(e, GantryError | ValueError | FileNotFoundError):
-            msg = f"{type(e).__name__}: {msg}"
-        print(f"{PROG}: error: {msg}", file=sys.stderr)
-        return 1
+        return cli.report_failure(PROG, e)
     print(
         f"wrote {r['id']} ({r['path']}): {r['episodes']} episodes, {r['steps']} steps, success {r['success_rate']:.3f}"
     )

@@ -24,22 +24,18 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 from gantry_env.envs.robot import ROBOT_VERSIONS, control_types
 from gantry_env.model.constants import CAMERA_FOLLOW
+from train import cli
 
 PROG = "python -m train.evaluate"
 PROGRESS_MIN_EPISODES = 20  # a progress bar from this many episodes on
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:  # one line, not usage + message
-        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
-
-
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog=PROG, description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = cli.parser(PROG, __doc__)
     p.add_argument("--env", help="env id (one of gantry_env.ENV_IDS); a model's sidecar JSON can give it")
     p.add_argument("--policy", required=True, help="'scripted' or the path of an SB3 model .zip")
     p.add_argument("--episodes", type=int, default=100, help="number of episodes (default 100)")
@@ -155,13 +151,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as e:  # every failure is one line on stderr (--debug: the traceback)
         if args.debug:
             raise
-        from gantry_env.errors import GantryError
-
-        msg = " ".join(str(e).split()) or type(e).__name__
-        if not isinstance(e, GantryError | ValueError | FileNotFoundError):
-            msg = f"{type(e).__name__}: {msg}"
-        print(f"{PROG}: error: {msg}", file=sys.stderr)
-        return 1
+        return cli.report_failure(PROG, e)
 
 
 if __name__ == "__main__":

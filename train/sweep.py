@@ -56,9 +56,11 @@ import sys
 import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 import yaml
+
+from train import cli
 
 PROG = "python -m train.sweep"
 ROOT = Path(__file__).resolve().parents[1]
@@ -83,13 +85,8 @@ class SweepError(Exception):
     """A bad sweep file or command line: reported in one line, before anything runs."""
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:  # one line, not usage + message
-        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
-
-
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog=PROG, description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = cli.parser(PROG, __doc__)
     p.add_argument("config", help="the sweep's YAML file")
     p.add_argument("--address", default=None, help="a running Ray cluster: auto or HOST:PORT (default: local)")
     p.add_argument("--storage", default=DEFAULT_STORAGE, help=f"results folder or URI (default {DEFAULT_STORAGE})")
@@ -527,13 +524,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: interrupted (continue with --resume)", file=sys.stderr)
         return 130
     except Exception as e:  # bad input: one line (trial failures are in the summary instead)
-        from gantry_env.errors import GantryError
-
-        msg = " ".join(str(e).split()) or type(e).__name__
-        if not isinstance(e, SweepError | GantryError | ValueError | FileNotFoundError):
-            msg = f"{type(e).__name__}: {msg}"
-        print(f"{PROG}: error: {msg}", file=sys.stderr)
-        return 1
+        return cli.report_failure(PROG, e, expected=(SweepError,))
     js, md = write_summary(cfg, exp_path, rows, summary_dir)
     print(md.read_text(), end="")
     print(f"wrote {js} and {md}", file=sys.stderr)

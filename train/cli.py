@@ -1,0 +1,39 @@
+"""What every command line of ``train`` shares: one-line usage errors and one-line failures."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import NoReturn
+
+#: errors whose message is the whole story (no exception class name in front of it)
+EXPECTED_ERRORS: tuple[type[BaseException], ...] = (ValueError, FileNotFoundError)
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose usage errors are one line (exit code 2), not usage + message."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def parser(prog: str, doc: str | None) -> OneLineParser:
+    """A :class:`OneLineParser` named ``prog``, described by the first paragraph of ``doc``."""
+    return OneLineParser(
+        prog=prog, description=(doc or "").split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+
+
+def report_failure(prog: str, e: BaseException, expected: tuple[type[BaseException], ...] = ()) -> int:
+    """Print ``prog: error: <message>`` on one line of stderr and return the exit code 1.
+
+    The message is the exception's text with its whitespace folded; an exception that is not one of
+    the package's errors, :data:`EXPECTED_ERRORS` or ``expected`` gets its class name in front.
+    """
+    from gantry_env.errors import GantryError
+
+    msg = " ".join(str(e).split()) or type(e).__name__
+    if not isinstance(e, (GantryError, *EXPECTED_ERRORS, *expected)):
+        msg = f"{type(e).__name__}: {msg}"
+    print(f"{prog}: error: {msg}", file=sys.stderr)
+    return 1
