@@ -66,14 +66,15 @@ class ScriptedPolicy:
         T, J = fk_and_jacobian(q_ref)
         step = np.clip(p_target - T[:3, 3], -C.MAX_EE_STEP, C.MAX_EE_STEP)
         a = np.zeros(ACTION_SIZES[self.version][self.control_type], dtype=np.float32)
-        R_des = self.R_down if self.version == 0 else down_at_yaw(self.plan_yaw(obs))
+        yaw = 0.0 if self.version == 0 else self.plan_yaw(obs)  # [rad] v1: the gripper's yaw target
+        R_des = self.R_down if self.version == 0 else down_at_yaw(yaw)
         if self.control_type == "joints":
             dq = differential_ik_step(q_ref, T, J, T[:3, 3] + step, R_des, self.q_home, Q_REF_LOWER, Q_REF_UPPER)
             a[:8] = dq / (max(1.0, float(np.max(np.abs(dq) / self.dq_max))) * self.dq_max)
         else:
             a[:3] = step / C.MAX_EE_STEP
             if self.version >= 1 and self.control_type == "ee":
-                a[3] = wrap_angle(self.plan_yaw(obs) - gripper_yaw(T[:3, :3])) / MAX_YAW_STEP
+                a[3] = wrap_angle(yaw - gripper_yaw(T[:3, :3])) / MAX_YAW_STEP
             elif self.control_type == "ee_pose":  # world-frame rotation vector R_des R^T, direction kept
                 w, _ = so3_log(R_des @ T[:3, :3].T)
                 a[3:6] = w / max(MAX_ROT_STEP, float(np.max(np.abs(w))))

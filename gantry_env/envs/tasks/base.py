@@ -149,9 +149,6 @@ class Task(ABC):
         (and ``compute_reward`` to match)."""
         return float(self.success_from_distance(info["distance"]))
 
-    def is_success(self, achieved_goal: FloatArray, desired_goal: FloatArray) -> FloatArray:
-        return self.success_from_distance(goal_distance(achieved_goal, desired_goal))
-
     def compute_reward(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Any) -> FloatArray:
         if self.reward_type == "sparse":  # 0 on success, -1 otherwise
             return self.success_from_distance(goal_distance(achieved_goal, desired_goal)) - 1.0

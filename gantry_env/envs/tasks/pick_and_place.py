@@ -185,8 +185,9 @@ class ScriptedPickAndPlace(ScriptedPolicy):
             return np.array([b[0], b[1], b[2] + APPROACH_HEIGHT]), 1.0  # done: retreat upwards, open
         if opening < 2 * H - 0.005:  # closed on nothing: open and go back up
             return np.array([p[0], p[1], b[2] + APPROACH_HEIGHT]), 1.0
-        if np.linalg.norm(rel[:2]) > XY_ALIGN or not self._yaw_aligned(obs):
-            near = np.linalg.norm(rel[:2]) <= 0.03 and self._yaw_aligned(obs)
+        aligned = self._yaw_aligned(obs)
+        if np.linalg.norm(rel[:2]) > XY_ALIGN or not aligned:
+            near = np.linalg.norm(rel[:2]) <= 0.03 and aligned
             z = max(p[2], b[2] + 0.03) if near else b[2] + APPROACH_HEIGHT
             return np.array([b[0], b[1], z]), 1.0
         if rel[2] < -0.004:  # above the box: descend with the fingers open

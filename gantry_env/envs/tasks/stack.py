@@ -170,8 +170,9 @@ class ScriptedStack(ScriptedPolicy):
         if opening < 2 * H - 0.005:  # closed on nothing: open and go back up
             return np.array([p[0], p[1], max(p[2], b[2] + APPROACH_HEIGHT)]), 1.0
         d_xy = float(np.linalg.norm(rel[:2]))
-        if d_xy > XY_ALIGN or not self._yaw_aligned(obs):
-            if d_xy <= NEAR and self._yaw_aligned(obs):
+        aligned = self._yaw_aligned(obs)
+        if d_xy > XY_ALIGN or not aligned:
+            if d_xy <= NEAR and aligned:
                 return np.array([b[0], b[1], max(p[2], b[2] + 0.03)]), 1.0
             z = max(travel_z, b[2] + APPROACH_HEIGHT)
             if d_xy > NEAR and p[2] < z - 0.02:  # rise straight up before moving sideways
