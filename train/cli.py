@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from typing import NoReturn
 
 #: errors whose message is the whole story (no exception class name in front of it)
@@ -37,3 +38,17 @@ def report_failure(prog: str, e: BaseException, expected: tuple[type[BaseExcepti
         msg = f"{type(e).__name__}: {msg}"
     print(f"{prog}: error: {msg}", file=sys.stderr)
     return 1
+
+
+def run(prog: str, command: Callable[[], int], debug: bool = False) -> int:
+    """``command()``'s exit code; Ctrl-C is 130 with one line, any failure one line and 1 (``debug``:
+    the traceback instead)."""
+    try:
+        return command()
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:
+        if debug:
+            raise
+        return report_failure(prog, e)

@@ -304,24 +304,20 @@ def collect(
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    try:
-        r = collect(
-            args.env,
-            args.dataset,
-            args.episodes,
-            policy=args.policy,
-            seed=args.seed,
-            control_type=args.control_type,
-            hold_steps=args.hold_steps,
-            data_dir=args.data_dir,
-        )
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=sys.stderr)
-        return 130
-    except Exception as e:  # every failure is one line on stderr (--debug: the traceback)
-        if args.debug:
-            raise
-        return cli.report_failure(PROG, e)
+    return cli.run(PROG, lambda: _run(args), debug=args.debug)  # every failure one line on stderr
+
+
+def _run(args: argparse.Namespace) -> int:
+    r = collect(
+        args.env,
+        args.dataset,
+        args.episodes,
+        policy=args.policy,
+        seed=args.seed,
+        control_type=args.control_type,
+        hold_steps=args.hold_steps,
+        data_dir=args.data_dir,
+    )
     print(
         f"wrote {r['id']} ({r['path']}): {r['episodes']} episodes, {r['steps']} steps, success {r['success_rate']:.3f}"
     )

@@ -143,15 +143,7 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    try:
-        return run(args)
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=sys.stderr)
-        return 130
-    except Exception as e:  # every failure is one line on stderr (--debug: the traceback)
-        if args.debug:
-            raise
-        return cli.report_failure(PROG, e)
+    return cli.run(PROG, lambda: run(args), debug=args.debug)  # every failure one line on stderr
 
 
 if __name__ == "__main__":
