@@ -13,8 +13,8 @@ from typing import Any
 import gymnasium
 from gymnasium.envs.registration import WrapperSpec
 
-from gantry_env.envs.robot import ROBOT_VERSIONS, check_version, control_types
-from gantry_env.envs.tasks import REWARD_TYPES, Task, add_task
+from gantry_env.envs.robot import ROBOT_VERSIONS, check_version
+from gantry_env.envs.tasks import REWARD_TYPES, Task, add_task, task_class
 from gantry_env.envs.tasks.pick_and_place import PickAndPlace
 from gantry_env.envs.tasks.reach import Reach
 from gantry_env.envs.tasks.stack import Stack
@@ -52,7 +52,9 @@ def register_task(stem: str, task: type[Task], reward_type: str, version: int = 
     check_version(version)
     add_task(task)
     eid = env_id(stem, version)
-    kwargs = {"task": task.name, "reward_type": reward_type, "version": version}
+    kwargs: dict[str, Any] = {"task": task.name, "reward_type": reward_type, "version": version}
+    if task.control_types is not None:  # the env's default "ee" is not the task's
+        kwargs["control_type"] = task.control_types_of(version)[0]
     ENV_SPECS[eid] = (kwargs, task.max_episode_steps)
     if eid not in gymnasium.registry:
         gymnasium.register(
@@ -73,10 +75,11 @@ def register_envs() -> None:
 
 
 def control_types_of(eid: str) -> tuple[str, ...]:
-    """The control types a registered id takes (those of its version)."""
+    """The control types a registered id takes (those of its version its task can be solved with; default first)."""
     if eid not in ENV_SPECS:
         raise GantryValueError(f"unknown env id {eid!r}; registered: {sorted(ENV_SPECS)}")
-    return control_types(ENV_SPECS[eid][0]["version"])
+    kwargs = ENV_SPECS[eid][0]
+    return task_class(kwargs["task"]).control_types_of(kwargs["version"])
 
 
 #: every id, v0 first

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import gantry_env  # noqa: F401
+import gantry_env
 from gantry_env.envs.observation import ObsField, ObsLayout
 from gantry_env.envs.robot import ROBOT_OBS
 from gantry_env.envs.tasks import TASKS, Task
@@ -148,3 +148,24 @@ def test_scripted_policy_presses_the_button(press_ids: tuple[str, str], control_
         while not truncated:
             obs, reward, _, truncated, info = env.step(policy(obs))
         assert info["is_success"] == 1.0 and reward == 0.0, (seed, info["distance"])
+
+
+def test_a_task_may_name_its_control_types() -> None:
+    """A task that names a subset of the control types: its ids default to the first, others are refused."""
+
+    class PressWithJoints(PressButton):
+        name = "example_press_button_joints"
+        control_types = ("joints",)
+
+    eid = register_task("ExamplePressButtonJoints", PressWithJoints, "sparse")
+    try:
+        assert gantry_env.registration.control_types_of(eid) == ("joints",)
+        env = gymnasium.make(eid)
+        assert env.unwrapped.control_type == "joints" and env.action_space.shape == (9,)
+        env.close()
+        with pytest.raises(ValueError, match=r"control_type must be one of \('joints',\) for task"):
+            gymnasium.make(eid, control_type="ee")
+    finally:
+        gymnasium.registry.pop(eid, None)
+        ENV_SPECS.pop(eid, None)
+        TASKS.pop(PressWithJoints.name, None)

@@ -12,7 +12,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 
-from gantry_env.envs.robot import ACTION_SIZES, WORLD_BOUND, GantryRobot, check_control_type, check_version
+from gantry_env.envs.robot import ACTION_SIZES, WORLD_BOUND, GantryRobot, check_version
 from gantry_env.envs.scene import scene_spec
 from gantry_env.envs.sim import GantrySim
 from gantry_env.envs.tasks import Task, task_class
@@ -121,7 +121,7 @@ class GantryEnv(MujocoEnv):
     ) -> None:
         task_cls = task_class(task)
         self.version = check_version(version)
-        check_control_type(control_type, self.version)
+        task_cls.check_control_type(control_type, self.version)
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise GantryValueError(f"render_mode must be None or one of {RENDER_MODES}; got {render_mode!r}")
         if not (isinstance(frame_skip, int | np.integer) and frame_skip >= 1):

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gantry_env.envs.observation import ObsLayout
-from gantry_env.envs.robot import check_version, robot_obs
+from gantry_env.envs.robot import check_control_type, check_version, control_types, robot_obs
 from gantry_env.envs.sim import GantrySim
 from gantry_env.errors import GantryValueError
 
@@ -72,6 +72,9 @@ class Task(ABC):
     goal_size: int = 3
     #: its scripted Jacobian-IK controller (``make_scripted_policy`` builds it)
     scripted_policy: ClassVar[type[ScriptedPolicy]]
+    #: the control types the task can be solved with (None: every one of the robot's version; a task
+    #: that needs the gripper turned away from pointing down names a subset, its default first)
+    control_types: ClassVar[tuple[str, ...] | None] = None
 
     def __init__(
         self, reward_type: str = "sparse", distance_threshold: float = 0.05, version: int = 0, **weights: float
@@ -99,6 +102,23 @@ class Task(ABC):
     def weight_arguments(cls) -> tuple[str, ...]:
         """The env arguments that set the dense terms' weights: ``<term>_weight`` for each term."""
         return tuple(f"{t}_weight" for t in cls.reward_weights)
+
+    @classmethod
+    def control_types_of(cls, version: int) -> tuple[str, ...]:
+        """The control types of the task at robot ``version`` (its default first)."""
+        every = control_types(version)
+        if cls.control_types is None:
+            return every
+        return tuple(ct for ct in cls.control_types if ct in every)
+
+    @classmethod
+    def check_control_type(cls, control_type: str, version: int) -> str:
+        """``control_type`` if the task takes it at ``version``, else a GantryValueError listing the valid ones."""
+        check_control_type(control_type, version)
+        valid = cls.control_types_of(version)
+        if control_type not in valid:
+            raise GantryValueError(f"control_type must be one of {valid} for task {cls.name!r}; got {control_type!r}")
+        return control_type
 
     @property
     def reward_terms(self) -> tuple[str, ...]:
