@@ -162,6 +162,34 @@ def test_jacobians_match_mujoco(model: mujoco.MjModel, data: mujoco.MjData) -> N
     assert err_arm < TOL_MJ and err_tcp < TOL_MJ, (err_arm, err_tcp)
 
 
+def test_env_kinematics_are_the_analytic_ones() -> None:
+    """v1 envs take the tcp pose and Jacobian from MuJoCo (``GantrySim.tcp_pose_and_jacobian``): at a
+    given configuration (scratch data) and at the measured state (the env's data after a step), they
+    equal the analytic ``fk_and_jacobian`` to 1e-12, and a call leaves earlier results untouched."""
+    import gymnasium
+
+    import gantry_env  # noqa: F401
+
+    env = gymnasium.make("GantryPickAndPlace-v1")
+    env.reset(seed=0)
+    sim = env.unwrapped.sim
+    Q = _random_q(np.random.default_rng(2), 50)
+    T0, J0 = sim.tcp_pose_and_jacobian(Q[0])
+    T0_kept, J0_kept = T0.copy(), J0.copy()
+    for q in Q:
+        T, J = sim.tcp_pose_and_jacobian(q)
+        T_a, J_a = K.fk_and_jacobian(q)
+        assert np.abs(T - T_a).max() < 1e-12 and np.abs(J - J_a).max() < 1e-12
+    np.testing.assert_array_equal(T0, T0_kept)  # fresh arrays, not views of a scratch buffer
+    np.testing.assert_array_equal(J0, J0_kept)
+    for _ in range(5):
+        env.step(env.action_space.sample())
+        T, J = sim.tcp_pose_and_jacobian()  # the measured state: the data's positions brought up to date
+        T_a, J_a = K.fk_and_jacobian(sim.q)
+        assert np.abs(T - T_a).max() < 1e-12 and np.abs(J - J_a).max() < 1e-12
+    env.close()
+
+
 def test_fast_path_equals_reference_chain() -> None:
     Q = _random_q(np.random.default_rng(2), 200)
     T_ref, J_ref = K._reference_fk_and_jacobian(Q)

@@ -17,7 +17,6 @@ from gantry_env.envs.scene import scene_spec
 from gantry_env.envs.sim import GantrySim
 from gantry_env.envs.tasks import Task, task_class
 from gantry_env.errors import GantryValueError
-from gantry_env.kinematics.forward import fk_and_jacobian
 from gantry_env.model import constants as C
 from gantry_env.model.assets import assets_dir
 
@@ -289,7 +288,7 @@ class GantryEnv(MujocoEnv):
         sim = self.sim
         q = sim.q.copy()
         qd = sim.qd
-        T, J = fk_and_jacobian(q)
+        T, J = self.robot.measured_kinematics()
         p_tcp = T[:3, 3].copy()
         o = np.empty(self._n_obs)
         self.robot.observe(o, q, qd, T, J)

@@ -24,6 +24,7 @@ its own: the command interface is where the limit lives).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from gymnasium import spaces
@@ -162,6 +163,11 @@ class GantryRobot:
         self.finger_low, self.finger_high = C.FINGER_RANGE
         self.ws_low = np.asarray(C.TCP_WORKSPACE_LOW)
         self.ws_high = np.asarray(C.TCP_WORKSPACE_HIGH)
+        # T_world_tcp (4, 4) and its Jacobian (6, 8) at a configuration (8,): v0 the analytic kinematics
+        # (as released), v1 MuJoCo's own of the same model (equal to ~1e-15, a third of the cost)
+        self.kinematics: Callable[[FloatArray], tuple[FloatArray, FloatArray]] = (
+            fk_and_jacobian if self.version == 0 else sim.tcp_pose_and_jacobian
+        )
         self._p_des = np.empty(3)
         self._held = np.zeros((2, 2), dtype=bool)  # v1 hold rule: [girder_x, crab_y] x [+, -] blocked
 
@@ -175,7 +181,7 @@ class GantryRobot:
         sim = self.sim
         q_ref = sim.q_ref.copy()  # (8,)
         if self.control_type != "joints":
-            T_ref, J_ref = fk_and_jacobian(q_ref)
+            T_ref, J_ref = self.kinematics(q_ref)
             p_des = self._p_des
             np.multiply(action[:3], C.MAX_EE_STEP, out=p_des)
             p_des += T_ref[:3, 3]
@@ -186,7 +192,7 @@ class GantryRobot:
                 # One more step from where the first one lands: the damped step realises ~92 % of a
                 # rotation command (its rotation rows weigh 0.1 m/rad), the second brings it to ~99 %.
                 q1 = q_ref + dq
-                T1, J1 = fk_and_jacobian(q1)
+                T1, J1 = self.kinematics(q1)
                 dq += differential_ik_step(q1, T1, J1, p_des, R_des, self.q_home, self.q_low, self.q_high)
         else:
             dq = action[:8] * self.dq_max
@@ -239,8 +245,14 @@ class GantryRobot:
             return down_at_yaw(gripper_yaw(R_ref) + float(action[3]) * MAX_YAW_STEP)
         return so3_exp(np.asarray(action[3:6]) * MAX_ROT_STEP) @ R_ref  # "ee_pose": world-frame rotation
 
+    def measured_kinematics(self) -> tuple[FloatArray, FloatArray]:
+        """(T_world_tcp (4, 4), J (6, 8)) at the measured joint positions."""
+        if self.version == 0:
+            return fk_and_jacobian(self.sim.q)
+        return self.sim.tcp_pose_and_jacobian()  # the data's own state, brought up to date
+
     def observe(self, obs: FloatArray, q: FloatArray, qd: FloatArray, T: FloatArray, J: FloatArray) -> None:
-        """Write the robot's fields into the observation vector (q, qd measured; T, J = fk_and_jacobian(q))."""
+        """Write the robot's fields into the observation vector (q, qd measured; T, J = measured_kinematics())."""
         L = self.obs
         obs[L["q"]] = q
         obs[L["qd"]] = qd
@@ -250,7 +262,8 @@ class GantryRobot:
         obs[L["q_ref"]] = self.sim.q_ref
         obs[L["gripper_ref"]] = self.sim.gripper_ref
         if self.version >= 1:
-            obs[L["tcp_rot"]] = T[:3, :2].T.ravel()  # column x, then column y
+            rot = obs[L["tcp_rot"]]  # (6,) view: column x, then column y; MuJoCo's xmat may round past +-1
+            np.clip(T[:3, :2].T.ravel(), -1.0, 1.0, out=rot)
 
     def gripper_opening(self) -> float:
         """Distance between the fingertip pads [m]."""

@@ -42,6 +42,7 @@ class GantrySim:
         self.act_ids = np.array([_id(model, A, n) for n in C.ACTUATORS])  # (8,)
         self.gripper_act = _id(model, A, C.GRIPPER_ACTUATOR)
         self.site_target = _id(model, S, C.SITE_TARGET)
+        self.site_tcp = _id(model, S, C.SITE_TCP)
         # The 8 axis actuators and the gripper are contiguous in the generated model: use slices
         # (views, no copies) when that holds, index arrays otherwise.
         self._q_slice = _as_slice(self.qpos_adr)
@@ -59,6 +60,12 @@ class GantrySim:
         body_of = model.geom_bodyid  # (ngeom,)
         self.robot_geom = model.body_rootid[body_of] == girder  # (ngeom,) bool
         self.static_geom = (model.body_weldid[body_of] == 0) & (body_of != 0)  # (ngeom,) bool
+        # (ngeom, ngeom) bool: a robot geom with a static one, either way round (the hold rule's pairs)
+        self._robot_static_pair = np.outer(self.robot_geom, self.static_geom) | np.outer(
+            self.static_geom, self.robot_geom
+        )
+        self._kin_data = mujoco.MjData(model)  # scratch: MuJoCo's kinematics at another configuration
+        self._jac = np.zeros((6, model.nv))  # (6, nv) [v; w] rows of mj_jacSite
 
     # --- robot state -----------------------------------------------------------------------
     @property
@@ -108,6 +115,30 @@ class GantrySim:
         """qpos, qvel, ctrl of the ``home`` keyframe (the object stays where the model puts it)."""
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.key_home)
 
+    # --- kinematics ---------------------------------------------------------------------------
+    def tcp_pose_and_jacobian(self, q: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
+        """MuJoCo's kinematics of the ``tcp`` site: (T_world_tcp (4, 4), world Jacobian [v; w] (6, 8)).
+
+        At the measured state (``q`` None: the env's own data, whose positions it brings up to date) or
+        at the robot configuration ``q`` (8,) (a scratch copy of the data). The model is built from
+        the same DH table as :mod:`gantry_env.kinematics`; both agree to ~1e-15 (tests/test_kinematics.py).
+        """
+        m = self.model
+        if q is None:
+            d = self.data
+        else:
+            d = self._kin_data
+            d.qpos[self._q_slice] = q
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        jac = self._jac
+        mujoco.mj_jacSite(m, d, jac[:3], jac[3:], self.site_tcp)
+        T = np.empty((4, 4))
+        T[:3, :3] = d.site_xmat[self.site_tcp].reshape(3, 3)
+        T[:3, 3] = d.site_xpos[self.site_tcp]
+        T[3] = (0.0, 0.0, 0.0, 1.0)
+        return T, jac[:, self._v_slice].copy()
+
     def static_contact_normals(self) -> FloatArray:
         """(n, 3) unit normals, pointing from a static body towards the robot, of the robot's contacts
         with static bodies other than the world body (the frame, fixed obstacles; not the floor)."""
@@ -116,13 +147,11 @@ class GantrySim:
         if n == 0:
             return np.zeros((0, 3))
         g = d.contact.geom[:n]  # (n, 2)
-        robot1, robot2 = self.robot_geom[g[:, 0]], self.robot_geom[g[:, 1]]
-        static1, static2 = self.static_geom[g[:, 0]], self.static_geom[g[:, 1]]
-        keep = (robot1 & static2) | (robot2 & static1)
+        keep = self._robot_static_pair[g[:, 0], g[:, 1]]  # (n,) bool
         if not keep.any():
             return np.zeros((0, 3))
         normal = d.contact.frame[:n, :3][keep]  # (k, 3) MuJoCo's normal points from geom1 to geom2
-        return np.where(robot1[keep][:, None], -normal, normal)
+        return np.where(self.robot_geom[g[keep, 0]][:, None], -normal, normal)
 
     def warnings(self) -> dict[str, int]:
         """MuJoCo's warning counters that are non-zero, by name."""

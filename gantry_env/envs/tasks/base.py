@@ -37,7 +37,8 @@ def goal_distance(a: FloatArray, b: FloatArray) -> FloatArray:
 def info_column(info: Any, key: str, batch_shape: tuple[int, ...]) -> FloatArray:
     """``info[key]`` as an array of ``batch_shape``: info is one dict, or a sequence/array of dicts (HER)."""
     if isinstance(info, Mapping):
-        return np.broadcast_to(np.asarray(info[key], dtype=np.float64), batch_shape)
+        v = np.asarray(info[key], dtype=np.float64)
+        return v if v.shape == batch_shape else np.broadcast_to(v, batch_shape)
     if isinstance(info, np.ndarray | Sequence):
         col = np.array([d[key] for d in np.ravel(np.asarray(info, dtype=object))], dtype=np.float64)
         return col.reshape(batch_shape)
