@@ -170,6 +170,8 @@ class GantryRobot:
         )
         self._p_des = np.empty(3)
         self._held = np.zeros((2, 2), dtype=bool)  # v1 hold rule: [girder_x, crab_y] x [+, -] blocked
+        fields = ("q", "qd", "tcp_pos", "tcp_vel", "gripper_opening", "q_ref", "gripper_ref", "tcp_rot")
+        self._obs_slices = [self.obs[f] if f in self.obs else None for f in fields]  # observe's slices, in order
 
     def reset(self) -> None:
         """Robot to the ``home`` keyframe (qpos, qvel and ctrl)."""
@@ -253,16 +255,17 @@ class GantryRobot:
 
     def observe(self, obs: FloatArray, q: FloatArray, qd: FloatArray, T: FloatArray, J: FloatArray) -> None:
         """Write the robot's fields into the observation vector (q, qd measured; T, J = measured_kinematics())."""
-        L = self.obs
-        obs[L["q"]] = q
-        obs[L["qd"]] = qd
-        obs[L["tcp_pos"]] = T[:3, 3]
-        obs[L["tcp_vel"]] = J[:3] @ qd
-        obs[L["gripper_opening"]] = self.gripper_opening()
-        obs[L["q_ref"]] = self.sim.q_ref
-        obs[L["gripper_ref"]] = self.sim.gripper_ref
+        s = self._obs_slices
+        obs[s[0]] = q
+        obs[s[1]] = qd
+        obs[s[2]] = T[:3, 3]
+        np.matmul(J[:3], qd, out=obs[s[3]])  # tcp velocity
+        obs[s[4]] = self.gripper_opening()
+        sim = self.sim
+        obs[s[5]] = sim.q_ref
+        obs[s[6]] = sim.gripper_ref
         if self.version >= 1:
-            rot = obs[L["tcp_rot"]]  # (6,) view: column x, then column y; MuJoCo's xmat may round past +-1
+            rot = obs[s[7]]  # (6,) view: column x, then column y; MuJoCo's xmat may round past +-1
             np.clip(T[:3, :2].T.ravel(), -1.0, 1.0, out=rot)
 
     def gripper_opening(self) -> float:

@@ -69,7 +69,7 @@ from numpy.typing import ArrayLike, NDArray
 from gantry_env.errors import GantryValueError
 from gantry_env.kinematics import dls, so3
 from gantry_env.kinematics import forward as K
-from gantry_env.kinematics.so3 import rotation_error, rotation_error_vector
+from gantry_env.kinematics.so3 import rotation_error, rotation_error_components, rotation_error_vector
 from gantry_env.model.constants import (
     ARM_BASE_HEIGHT,
     ARM_LOWER,
@@ -910,22 +910,25 @@ def differential_ik_step(
     and re-solves with an axis frozen where it sits at a joint limit and the step would push it
     further out. Allocation-light: it runs every control step of ``"ee"`` control.
     """
-    e = np.empty(6)
-    np.subtract(p_des, T[:3, 3], out=e[:3])
-    e[3:] = rotation_error_vector(T[:3, :3], R_des)
-    e[3:] *= dls.ROT_WEIGHT
+    # the task error [p_des - p; k_r * e_R] (6,), on Python floats (the same operations as numpy's)
+    p0, p1, p2 = np.asarray(p_des, dtype=np.float64).tolist()
+    t0, t1, t2 = T[:3, 3].tolist()
+    r0, r1, r2 = rotation_error_components(T[:3, :3], R_des)
+    k = dls.ROT_WEIGHT
+    e = np.array([p0 - t0, p1 - t1, p2 - t2, r0 * k, r1 * k, r2 * k])
     Jw = J * _ROW_SCALE  # (6, 8) rotation rows scaled like the error
     w = dls.CONTROL_JOINT_WEIGHT_INV
     dq0 = np.zeros(8)
     np.subtract(q_posture[_ARM], q[_ARM], out=dq0[_ARM])
     dq0[_ARM] *= dls.CONTROL_POSTURE_GAIN
+    at_low = q <= q_low + 1e-9
+    at_high = q >= q_high - 1e-9
+    at_limit = bool(at_low.any() or at_high.any())
     for _ in range(2):
         dq = dls.dls_step(Jw, e, w, dls.CONTROL_DAMPING, dq0)
-        low = q <= q_low + 1e-9
-        high = q >= q_high - 1e-9
-        if not (low.any() or high.any()):
+        if not at_limit:
             break
-        pushing_out = (low & (dq < 0)) | (high & (dq > 0))
+        pushing_out = (at_low & (dq < 0)) | (at_high & (dq > 0))
         if not pushing_out.any():
             break
         w = w * ~pushing_out

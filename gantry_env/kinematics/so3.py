@@ -101,8 +101,13 @@ def rotation_error_vector(R: FloatArray, R_des: FloatArray) -> FloatArray:
     cheap error for a feedback law (its length saturates at 1 for 90 deg and falls again beyond; use
     :func:`log` where the angle itself is needed).
     """
+    return np.array(rotation_error_components(R, R_des))
+
+
+def rotation_error_components(R: FloatArray, R_des: FloatArray) -> tuple[float, float, float]:
+    """:func:`rotation_error_vector` as three Python floats (for the per-step controller's hot path)."""
     m = (R_des @ R.T).ravel().tolist()
-    return np.array([0.5 * (m[7] - m[5]), 0.5 * (m[2] - m[6]), 0.5 * (m[3] - m[1])])
+    return 0.5 * (m[7] - m[5]), 0.5 * (m[2] - m[6]), 0.5 * (m[3] - m[1])
 
 
 def as_rotation(R: FloatArray, name: str) -> FloatArray:
