@@ -159,6 +159,7 @@ class GantryEnv(MujocoEnv):
         self.reward_type = reward_type
         self._n_obs = self.obs_layout.size
         self._ramp_chunks = TARGET_RAMP_CHUNKS if frame_skip % TARGET_RAMP_CHUNKS == 0 else 1
+        self._ramp_parts = np.arange(1.0, self._ramp_chunks + 1.0)[:, None]  # (n, 1) k = 1..n
         self._unstable_warnings = 0
         self.robot.reset()
         self.task.reset(np.random.default_rng(0), None)
@@ -199,10 +200,10 @@ class GantryEnv(MujocoEnv):
         # the servos follow a smooth ramp instead of a 40 ms staircase that would hit the force limits.
         n = self._ramp_chunks
         if n > 1:
-            du = (ctrl - u_old) / n
+            ramp = u_old + ((ctrl - u_old) / n) * self._ramp_parts  # (n, nu): u_old + du * k, k = 1..n
             sub = self.frame_skip // n
-            for k in range(1, n + 1):
-                np.add(u_old, du * k, out=ctrl)
+            for u in ramp:
+                ctrl[:] = u
                 mujoco.mj_step(self.model, self.data, nstep=sub)
         else:
             mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)

@@ -53,11 +53,19 @@ def hat(w: FloatArray) -> FloatArray:
 
 def exp(w: FloatArray) -> FloatArray:
     """Rotation matrix exp([w]) (3, 3) of a rotation vector w (3,) [rad] (Rodrigues' formula)."""
-    th = math.sqrt(float(w @ w))  # [rad]
+    w0, w1, w2 = np.asarray(w, dtype=np.float64).tolist()
+    th = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)  # [rad]
     if th < 1e-300:
         return np.eye(3)
-    Kx = hat(w / th)  # (3, 3) skew matrix of the unit axis
-    return np.eye(3) + math.sin(th) * Kx + (1.0 - math.cos(th)) * (Kx @ Kx)
+    x, y, z = w0 / th, w1 / th, w2 / th  # unit axis
+    s, v = math.sin(th), 1.0 - math.cos(th)  # I + s [a] + v [a]^2, with [a]^2 = a a^T - I written out
+    return np.array(
+        [
+            [1.0 - v * (y * y + z * z), v * x * y - s * z, v * x * z + s * y],
+            [v * x * y + s * z, 1.0 - v * (x * x + z * z), v * y * z - s * x],
+            [v * x * z - s * y, v * y * z + s * x, 1.0 - v * (x * x + y * y)],
+        ]
+    )
 
 
 def log(R: FloatArray) -> tuple[FloatArray, float]:
