@@ -1,9 +1,12 @@
 """The registration table: one row (id stem, task, reward type, versions); ``ENV_IDS`` lists the ids.
 
 Every id is ``Gantry<stem>-v<version>`` with the task's own ``max_episode_steps``, served by
-:class:`gantry_env.envs.gantry.GantryEnv`, and wrapped (outermost) by
-:class:`~gantry_env.envs.wrappers.CheckResetOptions` so that a bad ``reset(options=...)`` raises before
-any wrapper (``TimeLimit``'s step counter, ``OrderEnforcing``) changes its state.
+:class:`gantry_env.envs.gantry.GantryEnv` (``gymnasium.make``) and, N worlds in one process, by
+:class:`gantry_env.envs.vector.GantryVectorEnv` (its ``vector_entry_point``: ``gymnasium.make_vec``).
+No extra wrappers are registered (gymnasium refuses ``vector_entry_point`` for a spec with
+``additional_wrappers``), and gymnasium's passive env checker is off: in gymnasium 1.4 it breaks the
+first ``step`` after a first ``reset`` that raised (a bad option), and the test suite runs gymnasium's
+full ``check_env`` on every id instead. ``gymnasium.make(id)`` is ``TimeLimit(OrderEnforcing(env))``.
 """
 
 from __future__ import annotations
@@ -11,19 +14,17 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium
-from gymnasium.envs.registration import WrapperSpec
 
 from gantry_env.envs.robot import ROBOT_VERSIONS, check_version
 from gantry_env.envs.tasks import REWARD_TYPES, Task, add_task, task_class
 from gantry_env.envs.tasks.pick_and_place import PickAndPlace
+from gantry_env.envs.tasks.rack import RackRetrieve, RackStore
 from gantry_env.envs.tasks.reach import Reach
 from gantry_env.envs.tasks.stack import Stack
 from gantry_env.errors import GantryValueError
 
 ENTRY_POINT = "gantry_env.envs.gantry:GantryEnv"
-CHECK_OPTIONS_WRAPPER = WrapperSpec(
-    name="CheckResetOptions", entry_point="gantry_env.envs.wrappers:CheckResetOptions", kwargs={}
-)
+VECTOR_ENTRY_POINT = "gantry_env.envs.vector:GantryVectorEnv"
 
 #: (id stem, task, reward type, versions): adding a task is its file plus rows here. v0: the first
 #: release; v1: collisions like the real machine, boxes at any yaw, gripper orientation control,
@@ -35,6 +36,10 @@ ENV_TABLE: tuple[tuple[str, type[Task], str, tuple[int, ...]], ...] = (
     ("PickAndPlaceDense", PickAndPlace, "dense", (0, 1)),
     ("Stack", Stack, "sparse", (1,)),
     ("StackDense", Stack, "dense", (1,)),
+    ("RackRetrieve", RackRetrieve, "sparse", (1,)),
+    ("RackRetrieveDense", RackRetrieve, "dense", (1,)),
+    ("RackStore", RackStore, "sparse", (1,)),
+    ("RackStoreDense", RackStore, "dense", (1,)),
 )
 
 #: id -> (kwargs, max_episode_steps) of every id registered through :func:`register_task`
@@ -61,8 +66,9 @@ def register_task(stem: str, task: type[Task], reward_type: str, version: int = 
             id=eid,
             entry_point=ENTRY_POINT,
             kwargs=kwargs,
+            vector_entry_point=VECTOR_ENTRY_POINT,
             max_episode_steps=task.max_episode_steps,
-            additional_wrappers=(CHECK_OPTIONS_WRAPPER,),
+            disable_env_checker=True,
         )
     return eid
 

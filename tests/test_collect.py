@@ -17,7 +17,6 @@ import minari
 import numpy as np
 import pytest
 
-from gantry_env.envs.wrappers import CheckResetOptions
 from gantry_env.errors import GantryValueError
 from gantry_env.policies import make_scripted_policy
 from train import collect as C
@@ -85,7 +84,8 @@ def test_recovered_env_is_the_registered_one(reach_dataset: tuple[Path, str], mo
     ds = minari.load_dataset(name)
     env = ds.recover_environment()
     assert env.spec.id == ENV_ID and env.spec.kwargs["control_type"] == "ee"
-    assert _wrappers(env)[0] is CheckResetOptions  # the registered outermost wrapper, rebuilt from the spec
+    assert _wrappers(env)[0] is gym.wrappers.TimeLimit  # the registered stack, rebuilt from the spec
+    assert env.spec.max_episode_steps == gym.spec(ENV_ID).max_episode_steps
     with pytest.raises(GantryValueError, match="unknown reset option"):
         env.reset(options={"no_such_option": 1})
     ep = next(ds.iterate_episodes())
@@ -107,7 +107,7 @@ def test_recover_in_a_fresh_interpreter(reach_dataset: tuple[Path, str]) -> None
     env = {**os.environ, "MINARI_DATASETS_PATH": str(root)}
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env, cwd=ROOT)
     assert r.returncode == 0, r.stderr
-    assert r.stdout.strip().startswith("<CheckResetOptions<TimeLimit<") and ENV_ID in r.stdout
+    assert r.stdout.strip().startswith("<TimeLimit<OrderEnforcing<") and ENV_ID in r.stdout
 
 
 def test_load_transitions(reach_dataset: tuple[Path, str]) -> None:

@@ -10,10 +10,10 @@ Written with Minari's own API: ``minari.DataCollector`` wraps one env made with
 env's end (time limit) or, with ``--hold-steps K``, K steps after its first success (the episode is
 then marked truncated). Observations are the env's Dict space, actions as the policy gave them,
 infos recorded (a key that the env's ``reset`` info lacks but its ``step`` info has is recorded as
-NaN, or False for a flag, at the reset). The env spec, its ``CheckResetOptions`` wrapper included, is
-stored so that ``minari.load_dataset(NAME).recover_environment()`` rebuilds the env. ``NAME``
-follows Minari's ids: ``(namespace/)name-vN``. Datasets go under ``--data-dir`` (default
-``$MINARI_DATASETS_PATH``, else ``~/.minari/datasets``).
+NaN, or False for a flag, at the reset). The env spec is stored so that
+``minari.load_dataset(NAME).recover_environment()`` rebuilds the env. ``NAME`` follows Minari's ids:
+``(namespace/)name-vN``. Datasets go under ``--data-dir`` (default ``$MINARI_DATASETS_PATH``, else
+``~/.minari/datasets``).
 
 ``--policy``: ``scripted`` (the env's scripted controller) or a Stable-Baselines3 zip (its
 ``policy.json`` beside it gives the control type; deterministic actions). Bad input (unknown env id

@@ -1,0 +1,274 @@
+"""N gantry worlds in one process: a native ``gymnasium.vector.VectorEnv`` with threaded physics.
+
+``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point", num_threads=T)`` builds
+a :class:`GantryVectorEnv` for every registered id. It holds N :class:`~gantry_env.envs.gantry.GantryEnv`
+worlds, each with its own ``MjModel``/``MjData`` (so that domain randomisation can change one world's
+model without touching the others), and steps them on T persistent threads, each looping over its
+own contiguous share of the worlds.
+
+One implementation: world i *is* the single env (the robot, task and reward code are the same
+objects, not a batched copy), so env i of the vector env gives exactly what ``gymnasium.make(id)``
+gives for the same seed and actions (``tests/test_vector.py`` checks every id and control type
+through episode ends and autoresets). What the vector env adds is what ``gymnasium.make`` adds to
+one env (the episode limit, the autoreset) and the batching of actions, observations and infos.
+
+Why threads and not batched numpy: MuJoCo releases the GIL while it steps, so while one thread's
+world is in ``mj_step`` another thread runs its world's command law, observation and reward; on a
+2-core CPU this overlap is what the second core buys (``benchmarks/vector_throughput.py``). Batched
+numpy for the command law and the observation would need a second implementation of them whose
+per-world arithmetic matches the single env's to the last bit (contact-rich episodes amplify a 1e-16
+difference to centimetres within a few hundred steps); see the vector-env section of README.
+
+Autoreset: ``metadata["autoreset_mode"]`` is ``AutoresetMode.NEXT_STEP`` by default (gymnasium's own
+default: the step after an episode's last one resets that world and returns its first observation,
+reward 0, not terminated or truncated); ``autoreset_mode="same_step"`` resets in the same step and
+puts the last observation and info into ``info["final_obs"]`` / ``info["final_info"]`` (what the SB3
+adapter, :mod:`gantry_env.sb3`, uses).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from gantry_env.envs.gantry import GantryEnv
+from gantry_env.errors import GantryValueError
+
+AUTORESET_MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
+
+
+def _check_count(value: Any, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or int(value) < 1:
+        raise GantryValueError(f"{name} must be a positive integer; got {value!r}")
+    return int(value)
+
+
+class GantryVectorEnv(VectorEnv):
+    """``num_envs`` gantry worlds of one id in one process, physics on ``num_threads`` threads.
+
+    Arguments: ``num_envs``, ``num_threads`` (default 1; more than ``num_envs`` is capped),
+    ``max_episode_steps`` (the id's limit, passed by ``gymnasium.make_vec``; None: the task's),
+    ``autoreset_mode`` ("next_step" (default) or "same_step", or a ``gymnasium.vector.AutoresetMode``),
+    and every argument of :class:`~gantry_env.envs.gantry.GantryEnv` (the same for every world).
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array", "depth_array"]}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        num_threads: int = 1,
+        max_episode_steps: int | None = None,
+        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+        render_mode: str | None = None,
+        **env_kwargs: Any,
+    ) -> None:
+        self.num_envs = _check_count(num_envs, "num_envs")
+        self.num_threads = min(_check_count(num_threads, "num_threads"), self.num_envs)
+        if isinstance(autoreset_mode, str):
+            if autoreset_mode not in AUTORESET_MODES:
+                raise GantryValueError(f"autoreset_mode must be one of {list(AUTORESET_MODES)}; got {autoreset_mode!r}")
+            autoreset_mode = AUTORESET_MODES[autoreset_mode]
+        if autoreset_mode not in AUTORESET_MODES.values():
+            raise GantryValueError(f"autoreset_mode must be one of {list(AUTORESET_MODES)}; got {autoreset_mode!r}")
+        self.autoreset_mode = autoreset_mode
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise GantryValueError(
+                f"render_mode must be None or one of {self.metadata['render_modes']} (a vector env never opens "
+                f"a window); got {render_mode!r}"
+            )
+        first = GantryEnv(render_mode=render_mode, **env_kwargs)  # bad arguments raise here, once
+        self.envs: list[GantryEnv] = [first] + [
+            GantryEnv(render_mode=render_mode, **env_kwargs) for _ in range(self.num_envs - 1)
+        ]
+        limit = first.task.max_episode_steps if max_episode_steps is None else max_episode_steps
+        self.max_episode_steps = _check_count(limit, "max_episode_steps")
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "autoreset_mode": autoreset_mode, "render_fps": first.metadata["render_fps"]}
+        self.single_observation_space = first.observation_space
+        self.single_action_space = first.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.control_type = first.control_type
+        self.task = first.task  # world 0's task: its compute_reward is every world's (same arguments)
+        n = self.num_envs
+        obs_space: spaces.Dict = first.observation_space  # type: ignore[assignment]
+        self._keys = tuple(obs_space.spaces)  # observation, achieved_goal, desired_goal
+        self._obs = {k: np.zeros((n, *(obs_space[k].shape or ()))) for k in self._keys}
+        self._rewards = np.zeros(n)
+        self._terminations = np.zeros(n, dtype=bool)
+        self._truncations = np.zeros(n, dtype=bool)
+        self._autoreset = np.zeros(n, dtype=bool)
+        self._elapsed = np.zeros(n, dtype=np.int64)
+        self._has_reset = False
+        bounds = np.linspace(0, n, self.num_threads + 1).round().astype(int)
+        self._chunks = [range(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+        self._pool = ThreadPoolExecutor(self.num_threads) if self.num_threads > 1 else None
+        self._results: list[Any] = [None] * n
+
+    # --- the VectorEnv API ----------------------------------------------------------------------
+    def reset(
+        self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Reset every world (or those of ``options["reset_mask"]``); world i is seeded ``seed + i``.
+
+        Other options go to every world's ``reset`` (the task's options, e.g. ``goal``); they are checked
+        first, and a bad one raises without changing any world.
+        """
+        seeds = self._seeds(seed)
+        options = dict(options) if options is not None else {}
+        mask = options.pop("reset_mask", None)
+        if mask is None:
+            mask = np.ones(self.num_envs, dtype=bool)
+        elif not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (self.num_envs,)):
+            raise GantryValueError(
+                f"options['reset_mask'] must be a bool array of shape ({self.num_envs},); got {mask!r}"
+            )
+        env_options = options or None
+        self.envs[0].check_reset_options(env_options)
+        infos: list[dict[str, Any] | None] = [None] * self.num_envs
+        for i in np.flatnonzero(mask).tolist():
+            obs, info = self.envs[i].reset(seed=seeds[i], options=env_options)
+            self._write_obs(i, obs)
+            infos[i] = info
+        self._elapsed[mask] = 0
+        self._terminations[mask] = False
+        self._truncations[mask] = False
+        self._autoreset[mask] = False
+        self._has_reset = True
+        return self._copy_obs(), self._batch_infos(infos)
+
+    def step(self, actions: Any) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        if not self._has_reset:
+            raise GantryValueError("call reset() before step()")
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape != self.action_space.shape:
+            raise GantryValueError(
+                f"actions must have shape {self.action_space.shape} (num_envs, action size) for "
+                f"control_type={self.control_type!r}; got shape {a.shape}"
+            )
+        if not np.isfinite(a).all():
+            bad = sorted({int(i) for i in np.argwhere(~np.isfinite(a))[:, 0]})
+            raise GantryValueError(f"actions must be finite; NaN or inf in the actions of world(s) {bad}")
+        if self._pool is None:
+            self._step_worlds(self._chunks[0], a)
+        else:
+            for f in [self._pool.submit(self._step_worlds, c, a) for c in self._chunks]:
+                f.result()
+        infos: list[dict[str, Any] | None] = [None] * self.num_envs
+        final_obs: list[Any] = []
+        final_info: list[Any] = []
+        for i, (obs, reward, terminated, truncated, info, final) in enumerate(self._results):
+            self._write_obs(i, obs)
+            self._rewards[i] = reward
+            self._terminations[i] = terminated
+            self._truncations[i] = truncated
+            infos[i] = info
+            if final is not None:
+                final_obs.append((i, final[0]))
+                final_info.append((i, final[1]))
+        self._autoreset = self._terminations | self._truncations
+        batched = self._batch_infos(infos)
+        if final_obs:  # same_step: the worlds that ended this step, as gymnasium's SyncVectorEnv gives them
+            fo = np.full(self.num_envs, None, dtype=object)
+            fi = np.full(self.num_envs, None, dtype=object)
+            for (i, o), (_, inf) in zip(final_obs, final_info, strict=True):
+                fo[i], fi[i] = o, inf
+            ended = np.zeros(self.num_envs, dtype=bool)
+            ended[[i for i, _ in final_obs]] = True
+            batched.update({"final_obs": fo, "_final_obs": ended, "final_info": fi, "_final_info": ended})
+        return (
+            self._copy_obs(),
+            self._rewards.copy(),
+            self._terminations.copy(),
+            self._truncations.copy(),
+            batched,
+        )
+
+    def compute_reward(self, achieved_goal: Any, desired_goal: Any, info: Any) -> Any:
+        """Every world's ``compute_reward`` (they are the same function of their arguments): batched, for HER."""
+        return self.envs[0].compute_reward(achieved_goal, desired_goal, info)
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        if self.render_mode is None:
+            return None
+        return tuple(env.render() for env in self.envs)  # type: ignore[misc]
+
+    def close_extras(self, **kwargs: Any) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+        for env in self.envs:
+            env.close()
+
+    # --- internals -------------------------------------------------------------------------------
+    def _step_worlds(self, worlds: range, actions: np.ndarray) -> None:
+        """Step (or autoreset) the worlds ``worlds`` (one thread's share); results into ``self._results``."""
+        limit = self.max_episode_steps
+        same_step = self.autoreset_mode == AutoresetMode.SAME_STEP
+        for i in worlds:
+            env = self.envs[i]
+            if self._autoreset[i]:  # next_step: this step is the reset of the world whose episode ended
+                obs, info = env.reset()
+                self._elapsed[i] = 0
+                self._results[i] = (obs, 0.0, False, False, info, None)
+                continue
+            obs, reward, terminated, truncated, info = env.step(actions[i])
+            self._elapsed[i] += 1
+            truncated = truncated or bool(self._elapsed[i] >= limit)
+            final = None
+            if same_step and (terminated or truncated):
+                final = (obs, info)
+                obs, info = env.reset()
+                self._elapsed[i] = 0
+            self._results[i] = (obs, reward, terminated, truncated, info, final)
+
+    def _seeds(self, seed: int | Sequence[int | None] | None) -> list[int | None]:
+        if seed is None:
+            return [None] * self.num_envs
+        if isinstance(seed, int | np.integer) and not isinstance(seed, bool):
+            return [int(seed) + i for i in range(self.num_envs)]
+        if isinstance(seed, Sequence) and len(seed) == self.num_envs:
+            return list(seed)
+        raise GantryValueError(
+            f"seed must be None, an int (world i gets seed + i) or a list of {self.num_envs} seeds; got {seed!r}"
+        )
+
+    def _write_obs(self, i: int, obs: Mapping[str, np.ndarray]) -> None:
+        for k in self._keys:
+            self._obs[k][i] = obs[k]
+
+    def _copy_obs(self) -> dict[str, np.ndarray]:
+        return {k: v.copy() for k, v in self._obs.items()}
+
+    def _batch_infos(self, infos: Sequence[Mapping[str, Any] | None]) -> dict[str, Any]:
+        """Gymnasium's vector info format: ``info[key]`` (num_envs,) and the mask ``info["_" + key]``."""
+        out: dict[str, Any] = {}
+        keys: dict[str, None] = {}
+        for info in infos:
+            if info is not None:
+                keys.update(dict.fromkeys(info))
+        for key in keys:
+            mask = np.array([info is not None and key in info for info in infos])
+            values = [info[key] if info is not None and key in info else None for info in infos]
+            sample = next(v for v in values if v is not None)
+            if isinstance(sample, bool | np.bool_):
+                arr = np.array([bool(v) if v is not None else False for v in values])
+            elif isinstance(sample, int | float | np.number):
+                arr = np.array([float(v) if v is not None else 0.0 for v in values])
+            elif isinstance(sample, np.ndarray):
+                arr = np.stack([v if v is not None else np.zeros_like(sample) for v in values])
+            else:
+                arr = np.array(values, dtype=object)
+            out[key] = arr
+            out["_" + key] = mask
+        return out
+
+
+__all__ = ["AUTORESET_MODES", "GantryVectorEnv"]
