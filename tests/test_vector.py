@@ -130,6 +130,10 @@ def test_same_step_autoreset_gives_the_final_observation() -> None:
         assert i_s["final_info"][w]["distance"] == i_n["distance"][w]
     o_n, *_ = nxt.step(actions[0])  # next_step: now the reset
     np.testing.assert_array_equal(o_n["observation"], o_s["observation"])
+    for a in actions[1:3]:  # and from there both go on stepping the new episodes alike (no second reset)
+        o_n, r_n, *_ = nxt.step(a)
+        o_s, r_s, *_ = same.step(a)
+        np.testing.assert_array_equal(o_n["observation"], o_s["observation"])
     nxt.close()
     same.close()
 

@@ -130,11 +130,18 @@ class GantryVectorEnv(VectorEnv):
             raise GantryValueError(
                 f"options['reset_mask'] must be a bool array of shape ({self.num_envs},); got {mask!r}"
             )
-        env_options = options or None
-        self.envs[0].check_reset_options(env_options)
+        obs, infos = self.reset_worlds(mask, seeds, options or None)
+        return obs, self._batch_infos(infos)
+
+    def reset_worlds(
+        self, mask: np.ndarray, seeds: Sequence[int | None], options: Mapping[str, Any] | None
+    ) -> tuple[dict[str, np.ndarray], list[dict[str, Any] | None]]:
+        """Reset the worlds of ``mask`` (num_envs,) with their ``seeds``: the batch and each world's info
+        (None where not reset). The options are checked first: a bad one raises and changes nothing."""
+        self.envs[0].check_reset_options(options)
         infos: list[dict[str, Any] | None] = [None] * self.num_envs
         for i in np.flatnonzero(mask).tolist():
-            obs, info = self.envs[i].reset(seed=seeds[i], options=env_options)
+            obs, info = self.envs[i].reset(seed=seeds[i], options=dict(options) if options is not None else None)
             self._write_obs(i, obs)
             infos[i] = info
         self._elapsed[mask] = 0
@@ -142,9 +149,29 @@ class GantryVectorEnv(VectorEnv):
         self._truncations[mask] = False
         self._autoreset[mask] = False
         self._has_reset = True
-        return self._copy_obs(), self._batch_infos(infos)
+        return self._copy_obs(), infos
 
     def step(self, actions: Any) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        obs, rewards, terminations, truncations, infos, finals = self.step_worlds(actions)
+        batched = self._batch_infos(infos)
+        ended = np.array([f is not None for f in finals])
+        if ended.any():  # same_step: the worlds that ended this step, as gymnasium's SyncVectorEnv gives them
+            fo = np.full(self.num_envs, None, dtype=object)
+            fi = np.full(self.num_envs, None, dtype=object)
+            for i, final in enumerate(finals):
+                if final is not None:
+                    fo[i], fi[i] = final
+            batched.update({"final_obs": fo, "_final_obs": ended, "final_info": fi, "_final_info": ended})
+        return obs, rewards, terminations, truncations, batched
+
+    def step_worlds(
+        self, actions: Any
+    ) -> tuple[
+        dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]], list[tuple[Any, Any] | None]
+    ]:
+        """One step of every world: the batch (observations, rewards, terminations, truncations), each
+        world's info, and per world the (last observation, info) of an episode that ended this step in
+        same_step mode (else None). :meth:`step` and the SB3 adapter are built on it."""
         if not self._has_reset:
             raise GantryValueError("call reset() before step()")
         a = np.asarray(actions, dtype=np.float64)
@@ -157,38 +184,29 @@ class GantryVectorEnv(VectorEnv):
             bad = sorted({int(i) for i in np.argwhere(~np.isfinite(a))[:, 0]})
             raise GantryValueError(f"actions must be finite; NaN or inf in the actions of world(s) {bad}")
         if self._pool is None:
-            self._step_worlds(self._chunks[0], a)
+            self._step_chunk(self._chunks[0], a)
         else:
-            for f in [self._pool.submit(self._step_worlds, c, a) for c in self._chunks]:
+            for f in [self._pool.submit(self._step_chunk, c, a) for c in self._chunks]:
                 f.result()
-        infos: list[dict[str, Any] | None] = [None] * self.num_envs
-        final_obs: list[Any] = []
-        final_info: list[Any] = []
+        infos: list[dict[str, Any]] = []
+        finals: list[tuple[Any, Any] | None] = []
         for i, (obs, reward, terminated, truncated, info, final) in enumerate(self._results):
             self._write_obs(i, obs)
             self._rewards[i] = reward
             self._terminations[i] = terminated
             self._truncations[i] = truncated
-            infos[i] = info
-            if final is not None:
-                final_obs.append((i, final[0]))
-                final_info.append((i, final[1]))
+            infos.append(info)
+            finals.append(final)
         self._autoreset = self._terminations | self._truncations
-        batched = self._batch_infos(infos)
-        if final_obs:  # same_step: the worlds that ended this step, as gymnasium's SyncVectorEnv gives them
-            fo = np.full(self.num_envs, None, dtype=object)
-            fi = np.full(self.num_envs, None, dtype=object)
-            for (i, o), (_, inf) in zip(final_obs, final_info, strict=True):
-                fo[i], fi[i] = o, inf
-            ended = np.zeros(self.num_envs, dtype=bool)
-            ended[[i for i, _ in final_obs]] = True
-            batched.update({"final_obs": fo, "_final_obs": ended, "final_info": fi, "_final_info": ended})
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            self._autoreset[:] = False  # already reset
         return (
             self._copy_obs(),
             self._rewards.copy(),
             self._terminations.copy(),
             self._truncations.copy(),
-            batched,
+            infos,
+            finals,
         )
 
     def compute_reward(self, achieved_goal: Any, desired_goal: Any, info: Any) -> Any:
@@ -208,7 +226,7 @@ class GantryVectorEnv(VectorEnv):
             env.close()
 
     # --- internals -------------------------------------------------------------------------------
-    def _step_worlds(self, worlds: range, actions: np.ndarray) -> None:
+    def _step_chunk(self, worlds: range, actions: np.ndarray) -> None:
         """Step (or autoreset) the worlds ``worlds`` (one thread's share); results into ``self._results``."""
         limit = self.max_episode_steps
         same_step = self.autoreset_mode == AutoresetMode.SAME_STEP
