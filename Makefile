@@ -31,6 +31,7 @@ bench: venv
 	$(PY) -m benchmarks.kinematics_speed
 	$(PY) -m benchmarks.ik_benchmark
 	$(PY) -m benchmarks.throughput
+	$(PY) -m benchmarks.vector_throughput
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info
