@@ -18,6 +18,7 @@ import gymnasium
 from gantry_env.envs.robot import ROBOT_VERSIONS, check_version
 from gantry_env.envs.tasks import REWARD_TYPES, Task, add_task, task_class
 from gantry_env.envs.tasks.pick_and_place import PickAndPlace
+from gantry_env.envs.tasks.rack import RackRetrieve, RackStore
 from gantry_env.envs.tasks.reach import Reach
 from gantry_env.envs.tasks.stack import Stack
 from gantry_env.errors import GantryValueError
@@ -35,6 +36,10 @@ ENV_TABLE: tuple[tuple[str, type[Task], str, tuple[int, ...]], ...] = (
     ("PickAndPlaceDense", PickAndPlace, "dense", (0, 1)),
     ("Stack", Stack, "sparse", (1,)),
     ("StackDense", Stack, "dense", (1,)),
+    ("RackRetrieve", RackRetrieve, "sparse", (1,)),
+    ("RackRetrieveDense", RackRetrieve, "dense", (1,)),
+    ("RackStore", RackStore, "sparse", (1,)),
+    ("RackStoreDense", RackStore, "dense", (1,)),
 )
 
 #: id -> (kwargs, max_episode_steps) of every id registered through :func:`register_task`

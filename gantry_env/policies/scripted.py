@@ -66,8 +66,14 @@ class ScriptedPolicy:
         T, J = fk_and_jacobian(q_ref)
         step = np.clip(p_target - T[:3, 3], -C.MAX_EE_STEP, C.MAX_EE_STEP)
         a = np.zeros(ACTION_SIZES[self.version][self.control_type], dtype=np.float32)
-        yaw = 0.0 if self.version == 0 else self.plan_yaw(obs)  # [rad] v1: the gripper's yaw target
-        R_des = self.R_down if self.version == 0 else down_at_yaw(yaw)
+        yaw = 0.0  # [rad] the gripper's yaw target ("ee", v1)
+        if self.version == 0:
+            R_des = self.R_down
+        elif self.control_type == "ee":  # the gripper points down: only its yaw is commanded
+            yaw = self.plan_yaw(obs)
+            R_des = down_at_yaw(yaw)
+        else:  # (3, 3) the whole tcp orientation target
+            R_des = self.plan_rotation(obs)
         if self.control_type == "joints":
             dq = differential_ik_step(q_ref, T, J, T[:3, 3] + step, R_des, self.q_home, Q_REF_LOWER, Q_REF_UPPER)
             a[:8] = dq / (max(1.0, float(np.max(np.abs(dq) / self.dq_max))) * self.dq_max)
@@ -100,6 +106,11 @@ class ScriptedPolicy:
     def plan_yaw(self, obs: dict[str, FloatArray]) -> float:
         """Desired turn [rad] of the downward-pointing gripper about the vertical (v1); default: home's."""
         return 0.0
+
+    def plan_rotation(self, obs: dict[str, FloatArray]) -> FloatArray:
+        """(3, 3) desired R_world_tcp of the ``ee_pose`` and ``joints`` actions (v1); default: pointing
+        down, turned by :meth:`plan_yaw`. A task that tilts the gripper (an approach from the side) overrides it."""
+        return down_at_yaw(self.plan_yaw(obs))
 
 
 def make_scripted_policy(env: Any) -> ScriptedPolicy:
