@@ -169,6 +169,8 @@ def test_no_finetune_stops_after_teacher(tmp_path: Path) -> None:
         (["--algo", "sac", "--env", "GantryReach-v0", "--hp", "n_epochs=3"], "takes no argument"),
         (["--algo", "ppo", "--env", "GantryReach-v0", "--hp", "buffer_size=10"], "takes no argument"),
         (["--algo", "sac", "--env", "GantryReach-v0", "--teacher", "oracle"], "unknown --teacher"),
+        (["--algo", "ppo", "--env", "GantryReachDense-v0", "--n-envs", "0"], "--n-envs must be a positive"),
+        (["--algo", "ppo", "--env", "GantryReachDense-v0", "--env-threads", "0"], "--env-threads must be a positive"),
     ],
 )
 def test_bad_input_one_line_error(tmp_path: Path, extra: list[str], message: str) -> None:
@@ -209,3 +211,30 @@ def test_compare_writes_table_chart_curves(tmp_path: Path) -> None:
     assert "| GantryReach-v0 | reach_tiny |" in (out / "comparison.md").read_text()
     for png in ("success.png", "curves.png"):
         assert (out / png).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_n_envs_trains_on_the_native_vector_env(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """--n-envs 3 --env-threads 2: the training env is the SB3 adapter of the vector env with 3 worlds,
+    and the run gives the same policy as with 1 thread (the threads change nothing)."""
+    from gantry_env.sb3 import GantrySB3VecEnv
+
+    seen: list[tuple[int, int]] = []
+    make_env = T.Run.make_env
+
+    def spy(self: T.Run) -> object:
+        venv = make_env(self)
+        assert isinstance(venv.venv, GantrySB3VecEnv)
+        seen.append((venv.num_envs, venv.venv.venv.num_threads))
+        return venv
+
+    monkeypatch.setattr(T.Run, "make_env", spy)
+    outs = []
+    for threads in ("2", "1"):
+        out = tmp_path / f"run{threads}"
+        argv = _args("ppo", "GantryReachDense-v1", 192, out, "--n-envs", "3", "--env-threads", threads)
+        assert T.main(argv) == 0
+        outs.append(out)
+    assert seen == [(3, 2), (3, 1)]
+    a = T.algo_class("ppo").load(outs[0] / "policy.zip", device="cpu").policy.state_dict()
+    b = T.algo_class("ppo").load(outs[1] / "policy.zip", device="cpu").policy.state_dict()
+    assert a.keys() == b.keys() and all(np.array_equal(a[k].numpy(), b[k].numpy()) for k in a)

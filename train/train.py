@@ -8,8 +8,10 @@
 
 Hyperparameters: ``train/hyperparams/<algo>.yml`` keyed by env id (RL Zoo style); every key is
 checked against the algorithm's constructor before anything runs. Non-constructor keys: ``policy``,
-``env_kwargs`` (e.g. ``control_type``), ``n_envs`` (PPO), ``teacher`` (defaults of the teacher options).
-``--hp KEY=YAML`` overrides a key (``--hp 'policy_kwargs={net_arch: [16]}'``).
+``env_kwargs`` (e.g. ``control_type``), ``n_envs``, ``teacher`` (defaults of the teacher options).
+``--hp KEY=YAML`` overrides a key (``--hp 'policy_kwargs={net_arch: [16]}'``). The training env is the
+native vector env (``gantry_env.sb3``): ``--n-envs N`` worlds in one process, stepped on
+``--env-threads T`` threads (the results do not depend on T).
 
 The budget ``--timesteps`` counts EVERY env step: the teacher's demonstrations and the DAgger
 rollouts included (evaluation episodes are not counted; they use held-out seeds). ``--teacher
@@ -28,6 +30,7 @@ from __future__ import annotations
 import argparse
 import inspect
 import json
+import os
 import shlex
 import sys
 import time
@@ -39,6 +42,7 @@ import numpy as np
 import yaml
 
 import gantry_env  # registers the ids (and picks the headless GL backend before mujoco is imported)
+from gantry_env.envs.robot import ROBOT_VERSIONS, control_types
 from gantry_env.errors import GantryError
 from gantry_env.fileio import atomic_path, write_json_atomic
 from train.sb3io import ALGORITHMS, load_sb3_model
@@ -227,7 +231,13 @@ class Run:
                 raise TrainError(f"unknown --teacher-opt {k!r}; valid: {sorted(TEACHER_DEFAULTS)}")
             self.teacher_cfg[k] = yaml.safe_load(v)
         self.policy_name = self.hp.pop("policy", "MultiInputPolicy")
-        self.n_envs = int(self.hp.pop("n_envs", 1))
+        hp_n_envs = int(self.hp.pop("n_envs", 1))
+        self.n_envs = hp_n_envs if args.n_envs is None else args.n_envs
+        if self.n_envs < 1:
+            raise TrainError(f"--n-envs must be a positive integer; got {self.n_envs}")
+        self.env_threads = min(self.n_envs, os.cpu_count() or 1) if args.env_threads is None else args.env_threads
+        if self.env_threads < 1:
+            raise TrainError(f"--env-threads must be a positive integer; got {self.env_threads}")
         self.out = Path(args.out)
         self.ckpt_dir = Path(args.checkpoint_dir) if args.checkpoint_dir else self.out / "checkpoints"
         self.state_path = self.ckpt_dir / "state.json"
@@ -255,18 +265,15 @@ class Run:
 
     # environments
     def make_env(self) -> Any:
-        import gymnasium as gym
-        from stable_baselines3.common.env_util import make_vec_env
+        """The training env: ``n_envs`` worlds of the native vector env (``gantry_env.sb3``) in SB3's
+        ``VecMonitor``, world i seeded ``seed + i`` (what SB3's ``make_vec_env`` gives, in one process)."""
+        from stable_baselines3.common.vec_env import VecMonitor
 
-        if self.args.algo == "ppo":
-            return make_vec_env(self.args.env, n_envs=self.n_envs, seed=self.args.seed, env_kwargs=self.env_kwargs)
-        from stable_baselines3.common.monitor import Monitor
-        from stable_baselines3.common.vec_env import DummyVecEnv
+        from gantry_env.sb3 import GantrySB3VecEnv
 
-        def thunk() -> gym.Env:
-            return Monitor(gym.make(self.args.env, **self.env_kwargs))
-
-        venv = DummyVecEnv([thunk])
+        venv = VecMonitor(
+            GantrySB3VecEnv(self.args.env, num_envs=self.n_envs, num_threads=self.env_threads, **self.env_kwargs)
+        )
         venv.seed(self.args.seed)
         return venv
 
@@ -609,7 +616,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--teacher-opt", action="append", metavar="KEY=VALUE", help=f"teacher options {sorted(TEACHER_DEFAULTS)}"
     )
     p.add_argument("--no-finetune", action="store_true", help="bc/dagger: stop after the teacher phase (no RL)")
-    p.add_argument("--control-type", choices=("ee", "joints"), default=None)
+    p.add_argument(
+        "--control-type", choices=sorted({ct for v in ROBOT_VERSIONS for ct in control_types(v)}), default=None
+    )
     p.add_argument("--hp", action="append", metavar="KEY=YAML", help="override a hyperparameter")
     p.add_argument("--hyperparams", default=None, help="another YAML file instead of train/hyperparams/ALGO.yml")
     p.add_argument("--eval-freq", type=int, default=10_000, help="env steps between validation evaluations")
@@ -618,6 +627,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--checkpoint-freq", type=int, default=20_000, help="env steps between checkpoints")
     p.add_argument("--checkpoint-dir", default=None, help="where the checkpoints go (default: OUT/checkpoints)")
     p.add_argument("--threads", type=int, default=1, help="torch threads")
+    p.add_argument(
+        "--n-envs",
+        type=int,
+        default=None,
+        help="worlds of the native vector env (default: the hyperparameters' n_envs, else 1)",
+    )
+    p.add_argument(
+        "--env-threads",
+        type=int,
+        default=None,
+        help="threads stepping them (default: min(n-envs, CPU cores); results do not depend on it)",
+    )
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True, help="progress bar")
     return p
 

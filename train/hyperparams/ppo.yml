@@ -24,3 +24,23 @@ GantryPickAndPlaceDense-v0: &pnp
 
 GantryPickAndPlace-v0:
   <<: *pnp
+
+# v1 (collisions, any yaw, gripper orientation control): the same settings; ee control turns the gripper
+GantryReachDense-v1:
+  <<: *ppo
+
+GantryReach-v1:
+  <<: *ppo
+
+GantryPickAndPlaceDense-v1:
+  <<: *pnp
+
+GantryPickAndPlace-v1:
+  <<: *pnp
+
+GantryStackDense-v1:
+  <<: *pnp
+  teacher: {demo_episodes: 300, bc_updates: 8000, dagger_iterations: 8, dagger_episodes: 100, dagger_updates: 4000}
+
+GantryStack-v1:
+  <<: *pnp
