@@ -443,6 +443,141 @@ def make_env(
     return gymnasium.make(env_id, **kw)
 
 
+class _Episode:
+    """One episode's running numbers (the one bookkeeping of both evaluation loops)."""
+
+    def __init__(self, seed: int, p0: np.ndarray, low: np.ndarray, high: np.ndarray) -> None:
+        self.seed, self.low, self.high = seed, low, high
+        self.p_prev = np.array(p0)  # (3,) tcp position [m]
+        self.a_prev: np.ndarray | None = None
+        self.path = self.abs_sum = self.smooth_sum = self.ret = 0.0
+        self.first: int | None = None
+        self.steps = 0
+        self.success = False
+        self.distance = float("nan")
+
+    def step(self, a: np.ndarray, p: np.ndarray, reward: float, info: Mapping[str, Any]) -> None:
+        """After one env step: its action ``a``, the new tcp position ``p`` (3,), reward and info."""
+        self.steps += 1
+        ac = np.clip(a, self.low, self.high)
+        self.abs_sum += float(np.mean(np.abs(ac)))
+        if self.a_prev is not None:
+            self.smooth_sum += float(np.mean(np.abs(ac - self.a_prev)))
+        self.a_prev = ac
+        self.path += float(np.linalg.norm(p - self.p_prev))
+        self.p_prev = np.array(p)
+        self.ret += float(reward)
+        self.success = bool(info.get("is_success", 0.0))
+        self.distance = float(info.get("distance", float("nan")))
+        if self.success and self.first is None:
+            self.first = self.steps
+
+    def result(self) -> EpisodeResult:
+        steps = self.steps
+        return EpisodeResult(
+            seed=self.seed,
+            steps=steps,
+            success_end=self.success,
+            success_any=self.first is not None,
+            steps_to_success=self.first,
+            final_distance=self.distance,
+            tcp_path_length=self.path,
+            action_abs_mean=self.abs_sum / steps,
+            action_smoothness=self.smooth_sum / (steps - 1) if steps > 1 else 0.0,
+            episode_return=self.ret,
+        )
+
+
+def _run_vector(
+    env_id: str,
+    control_type: str,
+    policy: Any,
+    scripted: bool,
+    episodes: int,
+    seed: int,
+    num_envs: int,
+    num_threads: int,
+    record: bool,
+    frames: list[np.ndarray],
+    tcp: slice,
+    low: np.ndarray,
+    high: np.ndarray,
+    env_kwargs: Mapping[str, Any],
+) -> list[EpisodeResult]:
+    """The episodes of :func:`evaluate_policy` on the native vector env (world 0 records episode 0)."""
+    from gantry_env.envs.vector import GantryVectorEnv
+
+    n = min(num_envs, episodes)
+    venv = gymnasium.make_vec(
+        env_id, num_envs=n, vectorization_mode="vector_entry_point", num_threads=num_threads,
+        control_type=control_type, **env_kwargs,
+    )  # fmt: skip
+    assert isinstance(venv, GantryVectorEnv)
+    try:
+        if scripted:  # one per world: a scripted policy may keep per-episode state
+            from gantry_env.policies import make_scripted_policy
+
+            actors = [_Actor(make_scripted_policy(w)) for w in venv.envs]
+            batch_actor = None
+        else:
+            batch_actor = _Actor(policy) if getattr(policy, "predict", None) is not None else None
+            actors = [_Actor(policy) for _ in range(n)]
+        shape: tuple[int, ...] = tuple(venv.single_action_space.shape or ())
+        episode_of = list(range(n))  # world -> episode index it runs (or -1: idle)
+        obs, _ = venv.reset_worlds(np.ones(n, dtype=bool), [seed + i for i in range(n)], None)
+        tracks = [_Episode(seed + i, obs["observation"][i, tcp], low, high) for i in range(n)]
+        for a in actors:
+            a.reset()
+        if record:
+            frames.append(np.asarray(venv.envs[0].render()))
+        done: dict[int, EpisodeResult] = {}
+        next_episode = n
+        starts = np.ones(n, dtype=bool)
+        while len(done) < episodes:
+            if batch_actor is not None:
+                predict: Any = batch_actor.predict
+                if batch_actor.takes_state:
+                    act, batch_actor.state = predict(
+                        obs, state=batch_actor.state, episode_start=starts, deterministic=True
+                    )
+                else:
+                    act, _ = predict(obs, deterministic=True)
+                actions = np.asarray(act, dtype=np.float64).reshape(n, *shape)
+            else:
+                actions = np.zeros((n, *shape))
+                for w in range(n):
+                    if episode_of[w] >= 0:
+                        actions[w] = np.asarray(actors[w]({k: v[w] for k, v in obs.items()})).reshape(shape)
+            starts[:] = False
+            obs, rewards, terminated, truncated, infos, _ = venv.step_worlds(actions)
+            if record and episode_of[0] == 0:
+                frames.append(np.asarray(venv.envs[0].render()))
+            for w in range(n):
+                if episode_of[w] < 0:
+                    continue
+                tracks[w].step(actions[w], obs["observation"][w, tcp], float(rewards[w]), infos[w])
+                if terminated[w] or truncated[w]:
+                    done[episode_of[w]] = tracks[w].result()
+                    if next_episode < episodes:  # this world takes the next episode, seeded as one env would be
+                        mask = np.arange(n) == w
+                        seeds: list[int | None] = [None] * n
+                        seeds[w] = seed + next_episode
+                        new, _ = venv.reset_worlds(mask, seeds, None)
+                        obs["observation"][w] = new["observation"][w]
+                        obs["achieved_goal"][w] = new["achieved_goal"][w]
+                        obs["desired_goal"][w] = new["desired_goal"][w]
+                        tracks[w] = _Episode(seed + next_episode, obs["observation"][w, tcp], low, high)
+                        actors[w].reset()
+                        episode_of[w] = next_episode
+                        starts[w] = True
+                        next_episode += 1
+                    else:
+                        episode_of[w] = -1
+    finally:
+        venv.close()
+    return [done[i] for i in range(episodes)]
+
+
 def evaluate_policy(
     env_id: str,
     policy: Any,
@@ -458,8 +593,14 @@ def evaluate_policy(
     progress: bool = False,
     keep_episodes: bool = True,
     policy_name: str | None = None,
+    num_envs: int = 1,
+    num_threads: int = 1,
 ) -> EvalResult:
     """Run ``episodes`` episodes of ``policy`` on ``env_id`` (episode i from ``reset(seed=seed + i)``).
+
+    ``num_envs`` > 1 runs them on the native vector env, ``num_threads`` threads stepping its worlds
+    (a world takes the next episode when its own ends; an SB3 model acts on the whole batch at once,
+    a scripted policy is one per world): the same episodes and numbers as one env (``tests/test_evaluate.py``).
 
     ``policy``: ``"scripted"``, an object with SB3 ``predict`` or a callable obs -> action
     (``policy_name``: its name in the results, default ``"scripted"`` or the type's name). ``video``:
@@ -468,19 +609,22 @@ def evaluate_policy(
     ``"overview"``, the fixed view of the whole gantry; an unknown name raises GantryValueError
     listing the model's cameras). ``env_kwargs`` go to ``gym.make``
     (e.g. ``reward_type``, ``distance_threshold``); ``max_episode_steps`` overrides the registered
-    limit. ``control_type`` (default: ``env_kwargs["control_type"]`` if there, else ``"ee"``) must
+    limit. ``control_type`` (default: ``env_kwargs["control_type"]`` if there, else the id's default) must
     agree with ``env_kwargs``'s. A model whose spaces do not fit the env raises GantryValueError
     before any episode runs.
     """
     if not (isinstance(episodes, int | np.integer) and episodes >= 1):
         raise GantryValueError(f"episodes must be a positive integer; got {episodes!r}")
+    for arg, v in (("num_envs", num_envs), ("num_threads", num_threads)):
+        if isinstance(v, bool) or not (isinstance(v, int | np.integer) and v >= 1):
+            raise GantryValueError(f"{arg} must be a positive integer; got {v!r}")
     if not isinstance(seed, int | np.integer):
         raise GantryValueError(f"seed must be an integer; got {seed!r}")
     check_env_id(env_id)
     env_kwargs = dict(env_kwargs or {})
     ct_kw = env_kwargs.pop("control_type", None)
     if control_type is None:
-        control_type = ct_kw if ct_kw is not None else "ee"
+        control_type = ct_kw if ct_kw is not None else control_types_of(env_id)[0]  # the id's default
     elif ct_kw is not None and ct_kw != control_type:
         raise GantryValueError(f"control_type={control_type!r} contradicts env_kwargs['control_type']={ct_kw!r}")
     check_control_type(control_type, env_id)
@@ -502,7 +646,8 @@ def evaluate_policy(
         cameras = camera_names(env)
         if video_camera not in cameras:
             raise GantryValueError(f"unknown camera {video_camera!r}; the model's cameras: {', '.join(cameras)}")
-        if isinstance(policy, str):  # "scripted"
+        scripted = isinstance(policy, str)  # "scripted"
+        if scripted:
             from gantry_env.policies import make_scripted_policy
 
             policy = make_scripted_policy(env)
@@ -522,6 +667,15 @@ def evaluate_policy(
 
             iterator = tqdm(iterator, desc=f"{env_id} {control_type}", unit="ep", leave=False, mininterval=1.0)
         t0 = time.perf_counter()
+        if num_envs > 1:
+            iterator = range(0)  # the vector env's loop below runs the episodes
+            results = _run_vector(
+                env_id, control_type, policy, scripted, episodes, int(seed), num_envs, num_threads, video is not None,
+                frames, tcp, low, high,
+                dict(env_kwargs, **({"max_episode_steps": int(max_episode_steps)} if max_episode_steps else {}),
+                     **({"render_mode": "rgb_array", "width": int(video_size[0]), "height": int(video_size[1]),
+                         "camera_name": video_camera} if video is not None else {})),
+            )  # fmt: skip
         for i in iterator:
             ep_seed = int(seed) + i
             obs, info = env.reset(seed=ep_seed)
@@ -529,49 +683,17 @@ def evaluate_policy(
             record = video is not None and i == 0
             if record:
                 frames.append(np.asarray(env.render()))
-            p_prev = np.array(obs["observation"][tcp])
-            a_prev: np.ndarray | None = None
-            path = abs_sum = smooth_sum = ret = 0.0
-            first: int | None = None
-            steps = 0
-            success = False
-            distance = float("nan")
+            ep = _Episode(ep_seed, obs["observation"][tcp], low, high)
             while True:
                 a = actor(obs)
                 a = np.asarray(a, dtype=np.float64).reshape(env.action_space.shape)
                 obs, reward, terminated, truncated, info = env.step(a)
-                steps += 1
-                ac = np.clip(a, low, high)
-                abs_sum += float(np.mean(np.abs(ac)))
-                if a_prev is not None:
-                    smooth_sum += float(np.mean(np.abs(ac - a_prev)))
-                a_prev = ac
-                p = obs["observation"][tcp]
-                path += float(np.linalg.norm(p - p_prev))
-                p_prev = np.array(p)
-                ret += float(reward)
-                success = bool(info.get("is_success", 0.0))
-                distance = float(info.get("distance", float("nan")))
-                if success and first is None:
-                    first = steps
+                ep.step(a, obs["observation"][tcp], float(reward), info)
                 if record:
                     frames.append(np.asarray(env.render()))
                 if terminated or truncated:
                     break
-            results.append(
-                EpisodeResult(
-                    seed=ep_seed,
-                    steps=steps,
-                    success_end=success,
-                    success_any=first is not None,
-                    steps_to_success=first,
-                    final_distance=distance,
-                    tcp_path_length=path,
-                    action_abs_mean=abs_sum / steps,
-                    action_smoothness=smooth_sum / (steps - 1) if steps > 1 else 0.0,
-                    episode_return=ret,
-                )
-            )
+            results.append(ep.result())
             if progress and hasattr(iterator, "set_postfix"):
                 iterator.set_postfix(success=f"{sum(r.success_end for r in results) / len(results):.3f}", refresh=False)
         wall = time.perf_counter() - t0

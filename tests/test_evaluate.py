@@ -620,3 +620,40 @@ def test_cli_usage_error_is_one_line(capsys) -> None:
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--policy" in err
+
+
+# --------------------------------------------------------------------------------------------------
+# on the native vector env
+# --------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("env_id", "control_type", "episodes"),
+    [("GantryPickAndPlace-v1", "ee", 7), ("GantryReach-v0", "joints", 5), ("GantryStack-v1", "ee_pose", 3)],
+)
+def test_vector_evaluation_gives_the_same_episodes(env_id: str, control_type: str, episodes: int) -> None:
+    """num_envs > 1 (worlds taking the next episode as theirs end, 2 threads): every episode's numbers
+    equal one env's, in episode order (scripted: one policy per world)."""
+    one = ev.evaluate_policy(env_id, "scripted", episodes=episodes, seed=3, control_type=control_type)
+    many = ev.evaluate_policy(
+        env_id, "scripted", episodes=episodes, seed=3, control_type=control_type, num_envs=3, num_threads=2
+    )
+    assert many.episode_results == one.episode_results
+    assert many.to_dict()["success_rate"] == one.to_dict()["success_rate"]
+
+
+def test_vector_evaluation_of_a_model_and_its_video(models: dict[str, Path], tmp_path: Path,
+                                                    reset_frames: dict[str, np.ndarray]) -> None:  # fmt: skip
+    """An SB3 model acts on the whole batch: the same episodes as one env (its batched forward pass
+    equals the one-observation pass here); world 0 records the first episode."""
+    model, _ = sb3io.load_sb3_model(models["tqc_ee"], None)
+    one = ev.evaluate_policy(REACH, model, episodes=4, seed=1, max_episode_steps=15)
+    many = ev.evaluate_policy(REACH, model, episodes=4, seed=1, max_episode_steps=15, num_envs=4)
+    assert [r.seed for r in many.episode_results] == [1, 2, 3, 4]
+    for a, b in zip(one.episode_results, many.episode_results, strict=True):
+        assert a.steps == b.steps == 15
+        assert a.final_distance == pytest.approx(b.final_distance, abs=1e-6)
+    r = ev.evaluate_policy(PNP, "scripted", episodes=2, seed=VIDEO_SEED, max_episode_steps=1, num_envs=2,
+                           video=tmp_path / "v.mp4", video_size=VIDEO_SIZE)  # fmt: skip
+    assert r.video is not None
+    assert_seen_from(r.video, CAMERA_FOLLOW, reset_frames)
+    with pytest.raises(GantryValueError, match="num_envs"):
+        ev.evaluate_policy(REACH, "scripted", episodes=1, num_envs=0)

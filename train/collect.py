@@ -203,10 +203,11 @@ def _step_callback(defaults: dict[str, Any]) -> type:
 def _load_policy(policy: str, env_id: str, control_type: str | None) -> tuple[Any, str, dict[str, Any], str]:
     """(act: obs -> action factory input, control type, env kwargs, algorithm name) of --policy."""
     from gantry_env.errors import GantryValueError
+    from gantry_env.registration import control_types_of
     from train import sb3io
 
     if policy == "scripted":
-        return "scripted", control_type or "ee", {}, "scripted"
+        return "scripted", control_type or control_types_of(env_id)[0], {}, "scripted"
     path = sb3io.resolve_model_path(policy)  # GantryAssetError if missing
     side = sb3io.read_sidecar(path)
     side_ct = side.get("control_type")
@@ -218,7 +219,7 @@ def _load_policy(policy: str, env_id: str, control_type: str | None) -> tuple[An
     if side.get("env_id") == env_id:  # the env it was trained on: with its env_kwargs
         env_kwargs = {k: v for k, v in (side.get("env_kwargs") or {}).items() if k != "control_type"}
     model, algo = sb3io.load_sb3_model(path, side.get("algo"))
-    return model, control_type or side_ct or "ee", env_kwargs, f"{algo.upper()} ({path})"
+    return model, control_type or side_ct or control_types_of(env_id)[0], env_kwargs, f"{algo.upper()} ({path})"
 
 
 def collect(

@@ -60,6 +60,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--video-size", default="480x480", metavar="WxH", help="video frame size (default 480x480)")
     p.add_argument("--max-steps", type=int, default=None, help="override the registered episode limit")
+    p.add_argument(
+        "--num-envs", type=int, default=1, help="worlds of the native vector env running the episodes (default 1)"
+    )
+    p.add_argument("--threads", type=int, default=1, help="threads stepping them (default 1; same results)")
     p.add_argument("--out", default=None, metavar="FILE.json", help="results JSON (and FILE.md beside it)")
     p.add_argument("--no-episodes", action="store_true", help="leave the per-episode list out of the JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no table on stdout")
@@ -120,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
         policy,
         episodes=args.episodes,
         seed=args.seed,
-        control_type=control_type or "ee",
+        control_type=control_type,  # None: the id's default
         video=args.video,
         env_kwargs=env_kwargs,
         max_episode_steps=args.max_steps,
@@ -129,6 +133,8 @@ def run(args: argparse.Namespace) -> int:
         progress=not args.quiet and args.episodes >= PROGRESS_MIN_EPISODES,
         keep_episodes=not args.no_episodes,
         policy_name=name,
+        num_envs=args.num_envs,
+        num_threads=args.threads,
     )
     if args.out is not None:
         json_path, md_path = ev.write_results(result, args.out)
