@@ -42,9 +42,9 @@ def _actions(env: gymnasium.vector.VectorEnv, steps: int, seed: int) -> np.ndarr
     return rng.uniform(-1.0, 1.0, (steps, *env.action_space.shape)).astype(np.float32)
 
 
-def _single_rollout(env_id: str, control_type: str, world: int, actions: np.ndarray) -> list[tuple]:
+def _single_rollout(env_id: str, control_type: str, world: int, actions: np.ndarray, **kwargs: Any) -> list[tuple]:
     """World ``world`` replayed in a single made env under gymnasium's next-step autoreset protocol."""
-    env = gymnasium.make(env_id, control_type=control_type, max_episode_steps=LIMIT)
+    env = gymnasium.make(env_id, control_type=control_type, max_episode_steps=LIMIT, **kwargs)
     obs, info = env.reset(seed=SEED + world)
     out = [(obs, 0.0, False, False, info)]
     ended = False
@@ -73,11 +73,19 @@ def _assert_same(vec_row: tuple, single_row: tuple, world: int, where: str) -> N
         assert float(info[k][world]) == pytest.approx(float(v), abs=1e-9), (where, k)
 
 
-@pytest.mark.parametrize(("env_id", "control_type"), CASES)
-def test_world_i_is_the_single_env(env_id: str, control_type: str) -> None:
+@pytest.mark.parametrize(
+    ("env_id", "control_type", "kwargs"),
+    [pytest.param(i, ct, {}, id=f"{i}-{ct}") for i, ct in CASES]
+    + [
+        pytest.param(
+            "GantryPickAndPlaceDense-v1", "ee", {"randomize": True}, id="GantryPickAndPlaceDense-v1-ee-randomize"
+        )
+    ],
+)
+def test_world_i_is_the_single_env(env_id: str, control_type: str, kwargs: dict[str, Any]) -> None:
     """Same seeds and actions: observations, rewards, terminations, truncations and infos to 1e-9,
-    through episode ends and next-step autoresets (LIMIT-step episodes)."""
-    env = make_vec(env_id, control_type, max_episode_steps=LIMIT, num_threads=2)
+    through episode ends and next-step autoresets (LIMIT-step episodes); with domain randomisation too."""
+    env = make_vec(env_id, control_type, max_episode_steps=LIMIT, num_threads=2, **kwargs)
     assert env.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     actions = _actions(env, STEPS, seed=1)
     rows = [env.reset(seed=SEED)]
@@ -86,7 +94,7 @@ def test_world_i_is_the_single_env(env_id: str, control_type: str) -> None:
     env.close()
     n_ends = 0
     for w in range(N_WORLDS):
-        single = _single_rollout(env_id, control_type, w, actions)
+        single = _single_rollout(env_id, control_type, w, actions, **kwargs)
         for t, (vrow, srow) in enumerate(zip(rows, single, strict=True)):
             _assert_same(vrow, srow, w, f"{env_id} {control_type} world {w} step {t}")
             n_ends += bool(srow[3])

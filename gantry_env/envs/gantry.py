@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections import deque
 from collections.abc import Mapping
 from typing import Any
 
@@ -12,6 +13,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 
+from gantry_env.envs.randomization import DomainRandomizer, check_randomize
 from gantry_env.envs.robot import ACTION_SIZES, WORLD_BOUND, GantryRobot, check_version
 from gantry_env.envs.scene import scene_spec
 from gantry_env.envs.sim import GantrySim
@@ -116,9 +118,11 @@ class GantryEnv(MujocoEnv):
         max_geom: int = 1000,
         visual_options: dict[int, bool] | None = None,
         version: int = 0,
+        randomize: bool | Mapping[str, Any] | None = None,
         **task_kwargs: float,
     ) -> None:
         task_cls = task_class(task)
+        dr_ranges = check_randomize(randomize)
         self.version = check_version(version)
         task_cls.check_control_type(control_type, self.version)
         if render_mode is not None and render_mode not in RENDER_MODES:
@@ -161,6 +165,10 @@ class GantryEnv(MujocoEnv):
         self._ramp_chunks = TARGET_RAMP_CHUNKS if frame_skip % TARGET_RAMP_CHUNKS == 0 else 1
         self._ramp_parts = np.arange(1.0, self._ramp_chunks + 1.0)[:, None]  # (n, 1) k = 1..n
         self._unstable_warnings = 0
+        #: domain randomisation (None: off); the draws of the current episode
+        self.randomizer = DomainRandomizer(self.model, self.data, dr_ranges, self.obs_layout) if dr_ranges else None
+        self.randomization: dict[str, Any] = {}
+        self._delayed: deque[np.ndarray] = deque()  # actions waiting out the latency (randomised)
         self.robot.reset()
         self.task.reset(np.random.default_rng(0), None)
         mujoco.mj_forward(self.model, self.data)
@@ -193,6 +201,9 @@ class GantryEnv(MujocoEnv):
         if not np.isfinite(a).all():
             raise GantryValueError(f"action must be finite; got NaN or inf in {a.tolist()}")
         a = np.minimum(np.maximum(a, -1.0), 1.0)
+        if self._delayed:  # randomised latency: this step applies the action of `latency` steps ago
+            self._delayed.append(a)
+            a = self._delayed.popleft()
         ctrl = self.data.ctrl
         u_old = ctrl.copy()
         self.robot.apply_action(a)
@@ -229,11 +240,19 @@ class GantryEnv(MujocoEnv):
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         self.check_reset_options(options)
         super(MujocoEnv, self).reset(seed=seed)  # gymnasium.Env.reset: seeds self.np_random
+        if self.randomizer is not None:  # first: mj_setConst uses the data as scratch
+            self.randomization = self.randomizer.draw(self.np_random)
         mujoco.mj_resetData(self.model, self.data)
         self._unstable_warnings = 0  # the counters start again at mj_resetData
         self.robot.reset()
         self.task.reset(self.np_random, options)
         mujoco.mj_forward(self.model, self.data)
+        self._delayed.clear()
+        if self.randomizer is not None and self.randomizer.latency:  # the first steps hold the home targets
+            hold = np.zeros(ACTION_SIZES[self.version][self.control_type])
+            lo, hi = C.FINGER_RANGE
+            hold[-1] = 2.0 * (self.sim.gripper_ref - lo) / (hi - lo) - 1.0
+            self._delayed.extend(hold.copy() for _ in range(self.randomizer.latency))
         obs, info = self._observe()
         if self.version >= 1:
             info["physics_unstable"] = False  # the same key as every step's
@@ -300,4 +319,8 @@ class GantryEnv(MujocoEnv):
         d = achieved - desired
         info["distance"] = math.sqrt(float(d @ d))
         info["is_success"] = self.task.success(achieved, desired, info)
+        if self.randomizer is not None:  # noise on what is returned; the reward and info saw the true state
+            noise = self.randomizer.noise(self.np_random)
+            if noise is not None:
+                o += noise
         return {"observation": o, "achieved_goal": achieved, "desired_goal": desired}, info
