@@ -64,6 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--num-envs", type=int, default=1, help="worlds of the native vector env running the episodes (default 1)"
     )
     p.add_argument("--threads", type=int, default=1, help="threads stepping them (default 1; same results)")
+    p.add_argument("--randomize", action="store_true", help="domain randomisation at its default ranges")
     p.add_argument("--out", default=None, metavar="FILE.json", help="results JSON (and FILE.md beside it)")
     p.add_argument("--no-episodes", action="store_true", help="leave the per-episode list out of the JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no table on stdout")
@@ -108,6 +109,8 @@ def run(args: argparse.Namespace) -> int:
         algo = algo or side.get("algo")
     if env_id is None:
         raise GantryValueError("--env is required (no sidecar JSON beside the model gives env_id)")
+    if args.randomize:
+        env_kwargs["randomize"] = True
     ev.check_env_id(env_id)
     if args.episodes < 1:
         raise GantryValueError(f"--episodes must be >= 1; got {args.episodes}")
