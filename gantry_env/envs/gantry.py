@@ -59,7 +59,8 @@ class GantryEnv(MujocoEnv):
 
     ## Observation Space
     ``Dict(observation, achieved_goal, desired_goal)``. ``observation`` (float64): the 8 joint
-    positions [m, rad] and velocities, tcp position [m] and velocity [m/s] (analytic kinematics), the
+    positions [m, rad] and velocities, tcp position [m] and velocity [m/s] (v0: the analytic kinematics;
+    v1: MuJoCo's, equal to 1e-15), the
     gripper opening [m], then the servo targets (8 joint targets and the gripper's, which the actions
     move: observing them keeps the observation Markov), 32 numbers; pick-and-place adds the box
     position, quaternion (w >= 0), linear and angular velocity and its position relative to the tcp
@@ -91,13 +92,18 @@ class GantryEnv(MujocoEnv):
     "dense"), ``version`` (set by the id), ``distance_threshold`` [m] (None: the task's default, 0.05;
     stack 0.03), one ``<term>_weight`` per dense term, a task's own arguments (stack: ``n_boxes``), ``render_mode``,
     ``width``, ``height``, ``camera_name`` / ``camera_id``, ``default_camera_config``, ``frame_skip``
-    (16 x 2.5 ms = 40 ms), ``max_geom``, ``visual_options``.
+    (16 x 2.5 ms = 40 ms), ``max_geom``, ``visual_options``, ``randomize`` (domain randomisation: None,
+    True or a dict of ranges; :mod:`gantry_env.envs.randomization`). N worlds in one process:
+    ``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point", num_threads=T)``
+    (:mod:`gantry_env.envs.vector`).
 
     ## Version History
     - v0: initial release.
     - v1: collisions everywhere (with the drives' hold rule at the frame), boxes at any yaw, gripper
       orientation control (``ee`` with yaw, ``ee_pose``), the tcp orientation observed, the grasp test
-      in the tcp frame, unstable physics truncates the episode with ``info["physics_unstable"]``.
+      in the tcp frame, unstable physics truncates the episode with ``info["physics_unstable"]``; the
+      tcp pose and Jacobian of the command law and the observation from MuJoCo's kinematics, the
+      constraints solved as one island.
     """
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": 25}
