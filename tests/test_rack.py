@@ -290,7 +290,7 @@ def run_expert(env: gym.Env, seed: int) -> tuple[bool, int | None, int]:
 
 @pytest.mark.parametrize(
     ("env_id", "control_type", "seed"),
-    [(i, "ee_pose", s) for i in IDS[:2] for s in (3, 4)] + [(i, "joints", 5) for i in IDS[:2]],
+    [(i, "ee_pose", s) for i in IDS for s in (3, 4)] + [(i, "joints", 5) for i in IDS],
 )
 def test_expert_handful(env_id: str, control_type: str, seed: int) -> None:
     env = gym.make(env_id, control_type=control_type)
@@ -318,6 +318,21 @@ def test_expert_reaches_the_bottom_level_through_the_face() -> None:
     assert out_of_line < rack.CLEAR_HEIGHT - 2 * H - 0.002, out_of_line  # the box never touched the shelf above
     assert L.get(obs["observation"], "slot_level")[0] == 0.0
     np.testing.assert_allclose(obs["achieved_goal"], obs["desired_goal"], atol=0.02)
+
+
+@pytest.mark.parametrize("stem", ["GantryRackRetrieve", "GantryRackStore"])
+def test_dense_ids_step_the_sparse_ids_episodes(stem: str) -> None:
+    """The expert's episode on a Dense id is the sparse id's, step for step (only the reward differs)."""
+    envs = [gym.make(f"{stem}-v1"), gym.make(f"{stem}Dense-v1")]
+    policies = [make_scripted_policy(e) for e in envs]
+    obs = [e.reset(seed=7)[0] for e in envs]
+    rewards: list[set[float]] = [set(), set()]
+    for _ in range(envs[0].spec.max_episode_steps):  # type: ignore[union-attr]
+        for k in range(2):
+            obs[k], r, *_ = envs[k].step(policies[k](obs[k]))
+            rewards[k].add(float(r))
+        np.testing.assert_array_equal(obs[0]["observation"], obs[1]["observation"])
+    assert rewards[0] == {-1.0, 0.0} and len(rewards[1]) > 10
 
 
 @pytest.mark.slow

@@ -284,7 +284,7 @@ class ScriptedRack(ScriptedPolicy):
         shift = v.rel if carrying else np.zeros(3)
         R_travel = v.R_carry if carrying else tool_rotation(v.a, 0.0)
         d_xy = float(np.linalg.norm((v.stage - ref)[:2]))
-        step = CARRY_STEP if carrying else 1.0
+        step = CARRY_STEP if carrying else C.MAX_EE_STEP  # straight lines (the action clips each axis)
         if d_xy > STAGE_NEAR:
             if ref[2] < z_travel - 0.02 and d_xy > STAGE_NEAR + 0.03:  # up first
                 return _limited(v.p_ref, np.array([ref[0], ref[1], z_travel]) - shift, step), grip, R_travel
@@ -366,7 +366,12 @@ class ScriptedRack(ScriptedPolicy):
 
     def _pick_from_floor(self, v: _View) -> Plan:
         """Grasp the box on the floor from above, the gripper turned to the box's faces nearest the rack's
-        approach and tilted back by the slot's tilt (so that the box is level in the slot)."""
+        approach and tilted back by the slot's tilt (so that the box is level in the slot); the tcp moves
+        in straight lines (the box and the arm at home both lie in front of the rack's face)."""
+        target, grip, R = self._grasp_target(v)
+        return _limited(v.p_ref, target, C.MAX_EE_STEP), grip, R
+
+    def _grasp_target(self, v: _View) -> Plan:
         psi = math.atan2(v.a[1], v.a[0])
         psi_g = psi + _quarter(v.box_yaw - psi)
         R_grasp = tool_rotation(np.array([math.cos(psi_g), math.sin(psi_g), 0.0]), -v.tilt)
@@ -416,7 +421,7 @@ class Rack(Task):
     """The rack family: ``mode="retrieve"`` (slot to floor) or ``"store"`` (floor to slot)."""
 
     name = "rack"
-    max_episode_steps = 400  # the scripted expert needs at most ~300
+    max_episode_steps = 400  # the scripted expert needs at most ~190 (1,000 seeds per id: see README)
     obs_fields = RACK_FIELDS
     reward_weights = {"reach": 1.0, "grasp": 0.25, "extract": 0.25, "carry": 1.0, "place": 1.0, "released": 0.25}
     control_types = ("ee_pose", "joints")
@@ -548,7 +553,10 @@ class Rack(Task):
         )
 
     def reset(self, np_random: np.random.Generator, options: Mapping[str, Any] | None) -> None:
-        s = self._draw(np_random, options)
+        try:
+            s = self._draw(np_random, options)
+        except GantryValueError:  # pragma: no cover  (check_options found a scene for these options)
+            s = self._draw(np.random.default_rng(0), options)
         self.rack_pos, self.rack_yaw, self.slot = s["rack_pos"], s["rack_yaw"], s["slot"]
         self.slot_pos = slot_position(self.rack_pos, self.rack_yaw, *self.slot)
         m = self.sim.model
