@@ -32,6 +32,7 @@ from gantry_env.envs.tasks.pick_and_place import (
     grasp_from_obs,
     quat_from_yaw,
 )
+from gantry_env.envs.tasks.stack import _quarter
 from gantry_env.errors import GantryValueError
 from gantry_env.kinematics.forward import fk
 from gantry_env.kinematics.so3 import log as so3_log
@@ -187,18 +188,12 @@ CARRY_Z = 0.10  # [m] box-centre height travelling with it
 APPROACH_HEIGHT = 0.09  # [m] tcp above a box on the floor before descending onto it
 SLOT_LIFT = 0.004  # [m] a box is lifted this much off its shelf before it is pulled out, pushed in this high
 DROP = 0.004  # [m] a box is released this much above the floor (the tilted wrist is at its lowest)
-XY_ALIGN = 0.006  # [m]
-NEAR = 0.03  # [m]
+XY_ALIGN = 0.006  # [m] horizontal alignment over a box / a floor goal before descending / lowering
+NEAR = 0.03  # [m] horizontal distance under which the gripper lines up without going higher
 PLACE_TOLERANCE = 0.006  # [m] box to its place on the floor at which it is released
 INSERT_TOLERANCE = 0.006  # [m] a box pushed into its slot this close to its place is set down
-DONE_TOLERANCE = 0.02  # [m]
+DONE_TOLERANCE = 0.02  # [m] a released box this close to its goal is left there
 GRASP_RAISE = 0.0055  # [m] a tilted gripper takes a box off the floor this much above its centre
-
-
-def _quarter(angle: float) -> float:
-    """``angle`` [rad] wrapped into [-pi/4, pi/4)."""
-    q = 0.5 * math.pi
-    return angle - q * round(angle / q)
 
 
 def _limited(p_ref: FloatArray, target: FloatArray, step: float) -> FloatArray:
