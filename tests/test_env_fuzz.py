@@ -64,7 +64,7 @@ def _actions(rng: np.random.Generator, dim: int) -> Any:
 def _reset(env: gymnasium.Env, rng: np.random.Generator) -> None:
     u = env.unwrapped
     options = None
-    if u.sim.has_object and rng.uniform() < 0.5:
+    if u.sim.has_object and not u.task.name.startswith("rack") and rng.uniform() < 0.5:  # the rack: its own scenes
         # the box right under the home tcp, or anywhere: grasps, squeezes and drops happen
         home_tcp = ROBOT_OBS.get(env.reset(seed=0)[0]["observation"], "tcp_pos")
         xy = home_tcp[:2] if rng.uniform() < 0.5 else rng.uniform(pick_and_place.FLOOR_LOW, pick_and_place.FLOOR_HIGH)

@@ -21,12 +21,15 @@ import pytest
 
 import gantry_env
 from gantry_env.envs import GantryEnv
-from gantry_env.envs.tasks import pick_and_place, reach, stack
+from gantry_env.envs.tasks import pick_and_place, rack, reach, stack
 from gantry_env.model import constants as C
 from gantry_env.policies import make_scripted_policy
 from gantry_env.registration import control_types_of
 
 CASES = [(env_id, ct) for env_id in gantry_env.ENV_IDS for ct in control_types_of(env_id)]
+#: steps of the scripted rollouts per task: long enough for grasps and successes
+ROLLOUT_STEPS = {"pick_and_place": 120, "stack": 300, "rack_retrieve": 260, "rack_store": 260}
+RACK_OPTIONS = {"rack_pos": np.array([0.5, 0.0, 0.0]), "rack_yaw": 0.0, "slot": (0, 1)}  # valid for both modes
 CASE_IDS = [f"{env_id}-{ct}" for env_id, ct in CASES]
 SPARSE_IDS = [i for i in gantry_env.ENV_IDS if gantry_env.registration.ENV_SPECS[i][0]["reward_type"] == "sparse"]
 DENSE_IDS = [i for i in gantry_env.ENV_IDS if gantry_env.registration.ENV_SPECS[i][0]["reward_type"] == "dense"]
@@ -151,7 +154,8 @@ def test_spaces(env_id: str, control_type: str) -> None:
     for a in random_actions(env.action_space, 20, seed=1):
         obs, *_ = env.step(a)
         assert obs in env.observation_space
-    assert env.spec.max_episode_steps == {"reach": 100, "pick_and_place": 200, "stack": 600}[task_of(env_id)]
+    limits = {"reach": 100, "pick_and_place": 200, "stack": 600, "rack_retrieve": 400, "rack_store": 400}
+    assert env.spec.max_episode_steps == limits[task_of(env_id)]
 
 
 # --------------------------------------------------------------------------------------------------
@@ -200,9 +204,13 @@ def test_reset_does_not_depend_on_history(env_id: str, control_type: str) -> Non
 # --------------------------------------------------------------------------------------------------
 # Reset options
 # --------------------------------------------------------------------------------------------------
-def _valid_options(task: str) -> dict[str, np.ndarray]:
+def _valid_options(task: str) -> dict[str, Any]:
     if task == "reach":
         return {"goal": np.array([0.31, -0.27, 0.13])}
+    if task == "rack_retrieve":  # the box in the slot (level 0, bay 1), brought to a floor goal
+        return {**RACK_OPTIONS, "goal": np.array([-0.4, 0.2, C.OBJECT_HALF_SIZE])}
+    if task == "rack_store":  # the box on the floor, put into the slot
+        return {**RACK_OPTIONS, "object": np.array([-0.4, 0.2, C.OBJECT_HALF_SIZE]), "object_yaw": 0.4}
     if task == "stack":  # 2 boxes (the default n_boxes)
         return {
             "objects": np.array([[0.5, -0.3, C.OBJECT_HALF_SIZE], [0.3, 0.3, C.OBJECT_HALF_SIZE]]),
@@ -212,8 +220,10 @@ def _valid_options(task: str) -> dict[str, np.ndarray]:
     return {"goal": np.array([-0.4, 0.2, 0.11]), "object": np.array([0.5, -0.3, C.OBJECT_HALF_SIZE])}
 
 
-def _goal_of(task: str, opts: dict[str, np.ndarray]) -> np.ndarray:
+def _goal_of(task: str, opts: dict[str, Any]) -> np.ndarray:
     """The desired goal ``reset(options=opts)`` must give."""
+    if task == "rack_store":  # the slot's box centre
+        return rack.slot_position(opts["rack_pos"], opts["rack_yaw"], *opts["slot"])
     if task == "stack":  # the box centres stacked on the target footprint, box 0 at the bottom
         h = C.OBJECT_HALF_SIZE
         t = opts["target"]
@@ -221,8 +231,12 @@ def _goal_of(task: str, opts: dict[str, np.ndarray]) -> np.ndarray:
     return opts["goal"]
 
 
-def _moved_marker_options(task: str, opts: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """``opts`` with the goal (the stack's target) somewhere else, boxes where they were."""
+def _moved_marker_options(task: str, opts: dict[str, Any]) -> dict[str, Any]:
+    """``opts`` with the goal (the stack's target, the rack's slot to store into) elsewhere, boxes where they were."""
+    if task == "rack_store":  # the goal is the slot: the rack moves with it
+        return dict(opts, rack_pos=np.array([0.6, 0.2, 0.0]))
+    if task == "rack_retrieve":
+        return dict(opts, goal=np.array([-0.4, -0.45, C.OBJECT_HALF_SIZE]))
     if task == "stack":
         return dict(opts, target=np.array([-0.4, -0.45, 0.0]))
     return dict(opts, goal=np.array([-0.4, -0.45, 0.1]))
@@ -276,8 +290,8 @@ def test_reset_options_set_exactly(env_id: str, control_type: str) -> None:
     o_plain, _ = env.reset(seed=3)
     assert_same_obs(o_none, o_plain)
     assert_same_obs(o_empty, o_plain)
-    # the corners of the documented regions are accepted
-    for key, (low, high) in _regions(task).items():
+    # the corners of the documented regions are accepted (the rack's own regions: tests/test_rack.py)
+    for key, (low, high) in ({} if task.startswith("rack") else _regions(task)).items():
         for corner in (low, high):
             o, _ = env.reset(seed=0, options={key: corner})
             if key == "target":  # the stack's footprint: the goal stands on it
@@ -349,7 +363,7 @@ def _invalid_options(task: str) -> list[tuple[str, Any]]:
 
 @pytest.mark.parametrize("env_id", gantry_env.ENV_IDS)
 def test_reset_invalid_options_raise_and_leave_state(env_id: str) -> None:
-    env = make(env_id, "ee")
+    env = make(env_id, control_types_of(env_id)[0])
     env.reset(seed=0)
     rollout(env, random_actions(env.action_space, 5, seed=0))
     for name, options in _invalid_options(task_of(env_id)):
@@ -394,7 +408,7 @@ def _collect(env: gymnasium.Env, n: int, seed: int) -> tuple[np.ndarray, np.ndar
 def test_compute_reward_batched_equals_per_sample(env_id: str, control_type: str) -> None:
     env = make(env_id, control_type)
     u = env.unwrapped
-    n = {"pick_and_place": 120, "stack": 240}.get(task_of(env_id), 40)
+    n = ROLLOUT_STEPS.get(task_of(env_id), 40)
     ag, dg, infos, rewards = _collect(env, n, seed=2)
     # the reward step() returned is compute_reward of what it observed
     for i in range(n):
@@ -426,10 +440,10 @@ def test_compute_reward_batched_equals_per_sample(env_id: str, control_type: str
 
 @pytest.mark.parametrize("env_id", SPARSE_IDS)
 def test_sparse_reward_and_success(env_id: str) -> None:
-    env = make(env_id, "ee")
+    env = make(env_id, control_types_of(env_id)[0])
     u = env.unwrapped
     task = task_of(env_id)
-    ag, dg, infos, rewards = _collect(env, {"pick_and_place": 120, "stack": 300}.get(task, 40), seed=1)
+    ag, dg, infos, rewards = _collect(env, ROLLOUT_STEPS.get(task, 40), seed=1)
     assert set(rewards) <= {0.0, -1.0}
     assert set(rewards) == {0.0, -1.0}, "the rollout should contain both failures and successes"
     for a, d, info, r in zip(ag, dg, infos, rewards, strict=True):
@@ -439,6 +453,9 @@ def test_sparse_reward_and_success(env_id: str) -> None:
             per_box = np.linalg.norm((a - d).reshape(-1, 3), axis=1)
             ok = (per_box < u.task.distance_threshold).all() and info["max_box_speed"] < stack.REST_SPEED
             assert info["is_success"] == float(ok and not info["grasped"])
+        elif task in ("rack_retrieve", "rack_store"):  # in place, at its height, at rest, released
+            ok = dist < u.task.distance_threshold and abs(a[2] - d[2]) < rack.REST_HEIGHT
+            assert info["is_success"] == float(ok and info["box_speed"] < rack.REST_SPEED and not info["grasped"])
         else:
             assert info["is_success"] == float(dist < u.task.distance_threshold)
         assert r == info["is_success"] - 1.0
@@ -448,10 +465,10 @@ def test_sparse_reward_and_success(env_id: str) -> None:
 @pytest.mark.parametrize("threshold", [0.02, 0.1])
 def test_success_threshold_boundary(env_id: str, threshold: float) -> None:
     """A goal just inside / just outside distance_threshold of the achieved goal at reset."""
-    env = make(env_id, "ee", distance_threshold=threshold)
+    env = make(env_id, control_types_of(env_id)[0], distance_threshold=threshold)
     u = env.unwrapped
     base = _valid_options(task_of(env_id))
-    if task_of(env_id) == "stack":  # the goal is not an option: the boundary on one box's relabelled goal
+    if task_of(env_id) in ("stack", "rack_retrieve", "rack_store"):  # the boundary on a relabelled goal
         obs, info = env.reset(seed=0, options=base)
         ag = obs["achieved_goal"]
         assert info["is_success"] == 0.0  # the boxes lie apart
@@ -478,9 +495,9 @@ def test_success_threshold_boundary(env_id: str, threshold: float) -> None:
 def test_dense_reward_is_sum_of_terms(env_id: str, control_type: str) -> None:
     env = make(env_id, control_type)
     u = env.unwrapped
-    _, _, infos, rewards = _collect(env, {"pick_and_place": 120, "stack": 240}.get(task_of(env_id), 30), seed=3)
+    _, _, infos, rewards = _collect(env, ROLLOUT_STEPS.get(task_of(env_id), 30), seed=3)
     expected_keys = {f"reward_{t}" for t in u.task.reward_terms}
-    bonuses = ("reward_grasp", "reward_lift", "reward_released", "reward_standing")  # the positive terms
+    bonuses = ("reward_grasp", "reward_lift", "reward_released", "reward_standing", "reward_extract")  # positive
     for info, r in zip(infos, rewards, strict=True):
         keys = {k for k in info if k.startswith("reward_")}
         assert keys == expected_keys
@@ -617,7 +634,7 @@ def test_render_rgb_array(env_id: str) -> None:
 
     # 320 x 240: the goal marker (a 25 mm sphere) covers a few dozen pixels of the overview
     width, height = 320, 240
-    env = make(env_id, "ee", render_mode="rgb_array", width=width, height=height)
+    env = make(env_id, control_types_of(env_id)[0], render_mode="rgb_array", width=width, height=height)
     opts = _valid_options(task_of(env_id))
     env.reset(seed=0, options=opts)
     with no_warnings():

@@ -15,7 +15,7 @@ from readme_tables import index_range, obs_index, printed_number, printed_number
 import gantry_env
 from gantry_env.envs.robot import ROBOT_VERSIONS, control_types
 from gantry_env.kinematics import fk, jacobian
-from gantry_env.registration import ENV_SPECS
+from gantry_env.registration import ENV_SPECS, control_types_of
 
 # docs/robot.md, "What the report left open": home = gantry centred, theta = (0, 0.9, 0.1, pi/2, -1.0, 0) rad.
 HOME_Q = np.array([0.0, 0.0, 0.0, 0.9, 0.1, np.pi / 2, -1.0, 0.0])  # (8,) [m, m, rad x 6]
@@ -100,6 +100,8 @@ def test_action_shape(version: int, control_type: str) -> None:
     indices = sorted(i for r in rows for i in index_range(r["index"]))
     assert indices == list(range(shape[0])), f"README's index column for {control_type}: {indices}"
     for env_id in _ids(version):
+        if control_type not in control_types_of(env_id):  # a task may name fewer (the rack: no "ee")
+            continue
         env = gym.make(env_id, control_type=control_type)
         space = env.action_space
         assert isinstance(space, gym.spaces.Box)
