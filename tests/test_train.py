@@ -208,7 +208,7 @@ def test_compare_writes_table_chart_curves(tmp_path: Path) -> None:
     rows = json.loads((out / "comparison.json").read_text())
     assert [r["policy"] for r in rows] == ["scripted IK", "reach_tiny"]
     assert rows[0]["success_rate"] == 1.0  # the scripted controller solves reach
-    assert "| GantryReach-v0 | reach_tiny |" in (out / "comparison.md").read_text()
+    assert "| GantryReach-v0 | reach_tiny | 1 |" in (out / "comparison.md").read_text()
     for png in ("success.png", "curves.png"):
         assert (out / png).read_bytes()[:4] == b"\x89PNG"
 
@@ -238,3 +238,35 @@ def test_n_envs_trains_on_the_native_vector_env(tmp_path: Path, monkeypatch: pyt
     a = T.algo_class("ppo").load(outs[0] / "policy.zip", device="cpu").policy.state_dict()
     b = T.algo_class("ppo").load(outs[1] / "policy.zip", device="cpu").policy.state_dict()
     assert a.keys() == b.keys() and all(np.array_equal(a[k].numpy(), b[k].numpy()) for k in a)
+
+
+def test_across_seeds_statistics() -> None:
+    from train.compare import across_seeds, group_name
+
+    s = across_seeds([0.9, 0.95, 1.0])
+    assert s["n_seeds"] == 3 and s["mean"] == pytest.approx(0.95)
+    half = 4.303 * 0.05 / np.sqrt(3)  # t(0.975, 2) * sd / sqrt(n)
+    assert s["ci95"] == pytest.approx([0.95 - half, 1.0])  # clipped at 1
+    assert s["iqm"] is None  # from 5 seeds on
+    assert across_seeds([0.1, 0.5, 0.6, 0.7, 1.0])["iqm"] == pytest.approx(0.6)  # the middle 50 %
+    assert across_seeds([0.8])["ci95"] is None
+    assert group_name(Path("runs/reach_ppo_v1_s2")) == "reach_ppo_v1" and group_name(Path("runs/reach")) == "reach"
+
+
+def test_compare_groups_training_seeds(tmp_path: Path) -> None:
+    """NAME_s0, NAME_s1: one row NAME over 2 training seeds, its success the mean of the seeds' own."""
+    from train import compare
+
+    runs = tmp_path / "runs"
+    for s in (0, 1):
+        assert T.main(_args("sac", "GantryReach-v0", 250, runs / f"reach_tiny_s{s}", "--seed", str(s))) == 0
+    out = tmp_path / "cmp"
+    argv = ["--runs", str(runs), "--episodes", "3", "--out", str(out), "--results", str(out / "t.json")]
+    assert compare.main(argv) == 0
+    rows = json.loads((out / "comparison.json").read_text())
+    assert [r["policy"] for r in rows] == ["scripted IK", "reach_tiny"]
+    row = rows[1]
+    assert row["n_seeds"] == 2 and row["runs"] == ["reach_tiny_s0", "reach_tiny_s1"]
+    assert row["success_rate"] == pytest.approx(np.mean([r["success_rate"] for r in row["per_seed"]]))
+    assert "| GantryReach-v0 | reach_tiny | 2 |" in (out / "comparison.md").read_text()
+    assert (out / "curves.png").read_bytes()[:4] == b"\x89PNG"

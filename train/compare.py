@@ -9,12 +9,20 @@ seeds ``--seed .. --seed + episodes - 1`` (never used in training: training uses
 seeding, validation 20000..). Writes ``comparison.md`` (table), ``comparison.json``, ``success.png``
 (bar chart with 95% intervals) and ``curves.png`` (learning curves from each run's curve.json:
 success vs env steps, teacher steps included) under ``--out``; and ``benchmarks/results/training.json``.
+
+Several training seeds of one configuration: runs named ``NAME_s0``, ``NAME_s1``, ... (the suffix
+``_s<seed>``) form one row ``NAME``: each seed's policy is evaluated on the same held-out seeds, the
+row's success is the mean over training seeds with a 95 % interval across them (Student's t; and the
+interquartile mean, rliable's IQM, from 5 seeds on), and its learning curve is the mean with a band
+(min..max over the seeds). The table says how many seeds each row has.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -26,6 +34,32 @@ from gantry_env.fileio import savefig_atomic, write_atomic, write_json_atomic
 from train.sb3io import load_sb3_model
 
 ROOT = Path(__file__).resolve().parents[1]
+SEED_SUFFIX = re.compile(r"^(?P<name>.+)_s(?P<seed>\d+)$")  # runs NAME_s0, NAME_s1, ...: one row NAME
+#: Student's t quantile 0.975 for n - 1 = 1..10 degrees of freedom (a 95 % interval across seeds)
+T975 = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262, 10: 2.228}
+
+
+def group_name(d: Path) -> str:
+    """The row a run belongs to: ``NAME`` for ``NAME_s<seed>``, else the run's own name."""
+    m = SEED_SUFFIX.match(d.name)
+    return m.group("name") if m else d.name
+
+
+def across_seeds(values: list[float]) -> dict[str, Any]:
+    """Mean over training seeds, its 95 % t-interval (None for one seed) and the IQM (5 or more seeds)."""
+    x = np.asarray(values, dtype=np.float64)
+    n = len(x)
+    mean = float(x.mean())
+    ci = None
+    if n >= 2:
+        half = T975.get(n - 1, 1.96) * float(x.std(ddof=1)) / math.sqrt(n)
+        ci = [max(0.0, mean - half), min(1.0, mean + half)]
+    iqm = None
+    if n >= 5:  # rliable's interquartile mean: the mean of the middle 50 % (trimmed 25 % each side)
+        xs = np.sort(x)
+        k = int(math.floor(0.25 * n))
+        iqm = float(xs[k : n - k].mean())
+    return {"n_seeds": n, "mean": mean, "ci95": ci, "iqm": iqm, "per_seed": x.tolist()}
 
 
 def find_runs(runs_dir: Path, names: list[str] | None = None) -> list[tuple[Path, dict[str, Any]]]:
@@ -61,6 +95,35 @@ def _row(label: str, r: Any, meta: dict[str, Any] | None) -> dict[str, Any]:
     }
 
 
+def _group_row(name: str, seed_rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """One row for the training seeds of a configuration: means, the success across seeds, each seed's row."""
+    stats = across_seeds([r["success_rate"] for r in seed_rows])
+    row = dict(seed_rows[0])
+
+    def mean_of(key: str) -> float | None:
+        v = [r[key] for r in seed_rows if r[key] is not None]
+        return float(np.mean(v)) if v else None
+
+    for key in (
+        "success_any_rate",
+        "steps_to_success_median",
+        "final_distance_mean",
+        "final_distance_median",
+        "tcp_path_length_mean",
+        "action_smoothness",
+        "train_env_steps",
+        "teacher_env_steps",
+        "train_wall_s",
+    ):
+        row[key] = mean_of(key)
+    for key in ("train_env_steps", "teacher_env_steps"):
+        row[key] = None if row[key] is None else int(round(row[key]))
+    row.update(policy=name, success_rate=stats["mean"], ci95=stats["ci95"] or row["ci95"], seeds_stats=stats,
+               n_seeds=stats["n_seeds"], ci_across="training seeds" if stats["ci95"] else "episodes",
+               runs=[r["policy"] for r in seed_rows], per_seed=seed_rows)  # fmt: skip
+    return row
+
+
 def _fmt(x: Any, nd: int = 3) -> str:
     if x is None or (isinstance(x, float) and not np.isfinite(x)):
         return "-"
@@ -72,16 +135,21 @@ def markdown(rows: list[dict[str, Any]], episodes: int, seed: int) -> str:
         f"Held-out seeds {seed}..{seed + episodes - 1} ({episodes} episodes per policy; success = "
         "`is_success` on the last step of the episode).",
         "",
-        "| env | policy | success (95% CI) | steps to success (median) | final distance [m] (mean) | "
+        "| env | policy | training seeds | success (95% CI) | steps to success (median) | final distance [m] (mean) | "
         "tcp path [m] | smoothness mean\\|a_t-a_t-1\\| | training env steps (teacher) | training wall [min] |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lo, hi = r["ci95"]
         steps = "-" if r["train_env_steps"] is None else f"{r['train_env_steps']:,} ({r['teacher_env_steps']:,})"
         wall = "-" if r["train_wall_s"] is None else f"{r['train_wall_s'] / 60:.1f}"
+        n = r.get("n_seeds", 1 if r["train_env_steps"] is not None else None)
+        seeds = "-" if n is None else str(n)
+        success = f"{r['success_rate']:.3f} ({lo:.2f}-{hi:.2f})"
+        if r.get("seeds_stats", {}).get("iqm") is not None:
+            success += f", IQM {r['seeds_stats']['iqm']:.3f}"
         lines.append(
-            f"| {r['env_id']} | {r['policy']} | {r['success_rate']:.3f} ({lo:.2f}-{hi:.2f}) | "
+            f"| {r['env_id']} | {r['policy']} | {seeds} | {success} | "
             f"{_fmt(r['steps_to_success_median'], 0)} | {_fmt(r['final_distance_mean'], 4)} | "
             f"{_fmt(r['tcp_path_length_mean'], 2)} | {_fmt(r['action_smoothness'], 3)} | {steps} | {wall} |"
         )
@@ -125,13 +193,22 @@ def curves(runs: list[tuple[Path, dict[str, Any]]], path: Path, extra_dirs: list
         return
     fig, axes = plt.subplots(1, len(envs), figsize=(6 * len(envs), 4), squeeze=False)
     for ax, env_id in zip(axes[0], envs, strict=True):
+        groups: dict[str, list[Path]] = {}
         for d, m in items:
-            if m.get("env_id") != env_id or not (d / "curve.json").exists():
+            if m.get("env_id") == env_id and (d / "curve.json").exists():
+                groups.setdefault(group_name(d), []).append(d)
+        for name, dirs in groups.items():
+            cs = [json.loads((d / "curve.json").read_text()) for d in dirs]
+            if len(cs) == 1:
+                ax.plot([r["env_steps"] for r in cs[0]], [r["success_rate"] for r in cs[0]], marker="o", ms=3,
+                        label=dirs[0].name)  # fmt: skip
                 continue
-            c = json.loads((d / "curve.json").read_text())
-            xs = [r["env_steps"] for r in c]
-            ys = [r["success_rate"] for r in c]
-            ax.plot(xs, ys, marker="o", ms=3, label=d.name)
+            # several seeds: on the steps every seed reached, each seed's curve interpolated there
+            grid = np.unique(np.concatenate([[r["env_steps"] for r in c] for c in cs]))
+            grid = grid[grid <= min(c[-1]["env_steps"] for c in cs)]
+            ys = np.array([np.interp(grid, [r["env_steps"] for r in c], [r["success_rate"] for r in c]) for c in cs])
+            (line,) = ax.plot(grid, ys.mean(axis=0), label=f"{name} (mean of {len(cs)} seeds, band min..max)")
+            ax.fill_between(grid, ys.min(axis=0), ys.max(axis=0), color=line.get_color(), alpha=0.2)
         ax.set_xlabel("env steps (teacher demonstrations and DAgger rollouts included)")
         ax.set_ylabel("success rate (validation seeds)")
         ax.set_ylim(-0.02, 1.02)
@@ -161,6 +238,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--only", nargs="*", default=None, help="run names to include (default: all)")
     p.add_argument("--episodes", type=int, default=200)
     p.add_argument("--seed", type=int, default=10_000, help="first held-out seed")
+    p.add_argument("--num-envs", type=int, default=1, help="worlds of the vector env per evaluation (same results)")
     p.add_argument("--out", default="runs/compare")
     p.add_argument("--results", default=str(ROOT / "benchmarks" / "results" / "training.json"))
     args = p.parse_args(argv)
@@ -184,13 +262,21 @@ def main(argv: list[str] | None = None) -> int:
         )
         rows.append(_row("scripted IK", r, None))
         print(f"{env_id} scripted: {r.success_rate:.3f}", flush=True)
+        groups: dict[str, list[tuple[Path, dict[str, Any]]]] = {}
         for d, m in items:
-            model, _ = load_sb3_model(d / "policy.zip", m.get("algo"))
-            kw = {k: v for k, v in (m.get("env_kwargs") or {}).items() if k != "control_type"}
-            r = evaluate_policy(env_id, model, episodes=args.episodes, seed=args.seed, control_type=ct, env_kwargs=kw,
-                                keep_episodes=False)  # fmt: skip
-            rows.append(_row(d.name, r, m))
-            print(f"{env_id} {d.name}: {r.success_rate:.3f}", flush=True)
+            groups.setdefault(group_name(d), []).append((d, m))
+        for name, members in groups.items():
+            seed_rows = []
+            for d, m in members:
+                model, _ = load_sb3_model(d / "policy.zip", m.get("algo"))
+                kw = {k: v for k, v in (m.get("env_kwargs") or {}).items() if k != "control_type"}
+                r = evaluate_policy(env_id, model, episodes=args.episodes, seed=args.seed, control_type=ct,
+                                    env_kwargs=kw, keep_episodes=False, num_envs=args.num_envs)  # fmt: skip
+                seed_rows.append(_row(d.name, r, m))
+                print(f"{env_id} {d.name}: {r.success_rate:.3f}", flush=True)
+            rows.append(
+                seed_rows[0] if len(seed_rows) == 1 and name == members[0][0].name else _group_row(name, seed_rows)
+            )
     md = markdown(rows, args.episodes, args.seed)
     write_atomic(out / "comparison.md", md)
     write_json_atomic(out / "comparison.json", rows)
