@@ -135,6 +135,7 @@ def down_at_yaw(yaw: float) -> FloatArray:
     """(3, 3) R_world_tcp of the gripper pointing down, turned by ``yaw`` [rad] about the vertical."""
     return rot_z(yaw) @ R_WORLD_TCP_DOWN
 
+
 TARGET_MARGIN = np.array([0.005, 0.005, 0.03, 0.03, 0.03, 0.03, 0.03, 0.03])  # (8,) [m, m, rad x 6]
 MAX_LEAD_STEPS = 3.0  # targets stay within 3 control steps at full speed of the measured joints
 Q_REF_LOWER = np.asarray(C.Q_LOWER) + TARGET_MARGIN  # (8,) range of the servo targets
