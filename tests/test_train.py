@@ -144,7 +144,8 @@ def test_bc_learns_the_teacher_on_reach(tmp_path: Path) -> None:
     from train import teacher
 
     env = gym.make("GantryReach-v0")
-    data = teacher.rollout(env, 10, hold_steps=3, seed=0)
+    venv = gym.make_vec("GantryReach-v0", num_envs=1, vectorization_mode="vector_entry_point")
+    data = teacher.rollout(venv, 10, hold_steps=3, seed=0)
     assert data.n_steps == len(data.labels) and np.mean(data.successes) == 1.0
     model = SAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer, policy_kwargs={"net_arch": [64, 64]},
                 buffer_size=1000, device="cpu", seed=0)  # fmt: skip
@@ -270,3 +271,23 @@ def test_compare_groups_training_seeds(tmp_path: Path) -> None:
     assert row["success_rate"] == pytest.approx(np.mean([r["success_rate"] for r in row["per_seed"]]))
     assert "| GantryReach-v0 | reach_tiny | 2 |" in (out / "comparison.md").read_text()
     assert (out / "curves.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_teacher_rollouts_on_several_worlds() -> None:
+    """3 worlds: every transition labelled by the teacher in its state, each world's first episode from
+    seed + w, episodes ended by the hold rule, the budget exact."""
+    from gantry_env.policies import make_scripted_policy
+    from train import teacher
+
+    venv = gym.make_vec("GantryReach-v1", num_envs=3, vectorization_mode="vector_entry_point", num_threads=2)
+    data = teacher.rollout(venv, 7, hold_steps=2, seed=10)
+    assert len(data.successes) == 7 == int(data.ends.sum()) and np.mean(data.successes) == 1.0
+    policy = make_scripted_policy(gym.make("GantryReach-v1"))
+    for i in range(0, data.n_steps, 7):
+        obs = {k: v[i] for k, v in data.obs.items()}
+        np.testing.assert_array_equal(data.labels[i], policy(obs))
+    np.testing.assert_array_equal(data.actions, data.labels)  # no student: the teacher acted
+    starts = [gym.make("GantryReach-v1").reset(seed=10 + w)[0]["desired_goal"] for w in range(3)]
+    np.testing.assert_array_equal(data.obs["desired_goal"][:3], np.stack(starts))  # step 0: worlds 0, 1, 2
+    short = teacher.rollout(venv, 7, hold_steps=2, seed=10, max_steps=50)
+    assert short.n_steps == 50 and short.ends[-1] == 1.0

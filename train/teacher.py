@@ -20,7 +20,6 @@ import os
 from dataclasses import dataclass, field
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import torch as th
 
@@ -85,7 +84,7 @@ class Transitions:
 
 
 def rollout(
-    env: gym.Env,
+    venv: Any,
     n_episodes: int,
     student: Any = None,
     beta: float = 1.0,
@@ -96,50 +95,92 @@ def rollout(
 ) -> Transitions:
     """Run ``n_episodes`` (at most ``max_steps`` env steps in all) and label every state with the teacher.
 
-    ``student``: an SB3 model (``predict``) or None (teacher only). At each step the teacher's
-    action is executed with probability ``beta``, the student's otherwise. An episode ends at the
-    env's time limit or ``hold_steps`` steps after the first success (the budget counts every step:
-    time spent holding a finished task teaches little). The first reset uses ``seed``.
+    ``venv``: the native vector env of the id (``GantryVectorEnv``; one world gives the single env's
+    episodes): each world runs episodes one after another, world w's first from ``reset(seed=seed + w)``,
+    its next ones continuing its own generator. ``student``: an SB3 model (``predict``, on the whole
+    batch) or None (teacher only). At each step of each world the teacher's action is executed with
+    probability ``beta``, the student's otherwise. An episode ends at the env's time limit or
+    ``hold_steps`` steps after its first success (the budget counts every step: time spent holding a
+    finished task teaches little), or when the budget is spent. Transitions are kept in step order,
+    the worlds of one step in world order.
     """
     rng = rng or np.random.default_rng(seed)
-    teacher = make_scripted_policy(env)
+    n = venv.num_envs
+    teachers = [make_scripted_policy(w) for w in venv.envs]
+    limit = int(venv.max_episode_steps)
     buf: dict[str, list] = {k: [] for k in ("obs", "next_obs", "act", "lab", "rew", "end")}
     successes: list[float] = []
     steps = 0
-    limit = env.spec.max_episode_steps if env.spec is not None and env.spec.max_episode_steps else 200
-    for ep in range(n_episodes):
-        if max_steps is not None and steps >= max_steps:
-            break
-        obs, _ = env.reset(seed=seed if ep == 0 else None)
-        first_success = None
-        for t in range(limit):
-            label = teacher(obs)
-            if student is not None and rng.uniform() >= beta:
-                action, _ = student.predict(obs, deterministic=True)
-                action = np.asarray(action, dtype=np.float32).reshape(label.shape)
-            else:
-                action = label
-            next_obs, reward, terminated, truncated, info = env.step(action)
+    budget = max_steps if max_steps is not None else np.inf
+    if n_episodes <= 0 or budget <= 0:
+        return Transitions()
+    k0 = min(n, n_episodes)
+    seeds = [None if seed is None else seed + w for w in range(n)]
+    obs, _ = venv.reset_worlds(np.arange(n) < k0, seeds, None)
+    active = np.arange(n) < k0  # (n,) worlds running an episode
+    started = k0
+    t = np.zeros(n, dtype=int)  # step of each world's episode
+    first: list[int | None] = [None] * n  # step of its first success
+    last = [-1] * n  # index of each world's last transition in buf
+    last_success = [0.0] * n  # its is_success there
+    shape = venv.single_action_space.shape
+    while active.any():
+        world_obs = [{k: v[w] for k, v in obs.items()} for w in range(n)]
+        labels = [teachers[w](world_obs[w]) if active[w] else np.zeros(shape, dtype=np.float32) for w in range(n)]
+        actions = [lab.copy() for lab in labels]
+        if student is not None:
+            use_student = [bool(active[w]) and rng.uniform() >= beta for w in range(n)]
+            if any(use_student):
+                batch, _ = student.predict(obs, deterministic=True)
+                batch = np.asarray(batch, dtype=np.float32).reshape(n, *shape)
+                for w in np.flatnonzero(use_student):
+                    actions[w] = batch[w]
+        next_obs, rewards, terminated, truncated, infos, _ = venv.step_worlds(np.stack(actions))
+        allowed = int(min(budget - steps, active.sum()))  # the budget may end the episodes of some worlds
+        record = active & (np.cumsum(active) <= allowed)
+        reset = np.zeros(n, dtype=bool)
+        for w in np.flatnonzero(active).tolist():
+            if not record[w]:  # no step left for this world: its episode ended at its last transition
+                if t[w] > 0:  # (a world reset for a new episode and not stepped since has none)
+                    buf["end"][last[w]] = 1.0
+                    successes.append(last_success[w])
+                active[w] = False
+                continue
             steps += 1
-            if info.get("is_success", 0.0) and first_success is None:
-                first_success = t
-            end = (
-                terminated
-                or truncated
-                or t == limit - 1
-                or (first_success is not None and t - first_success >= hold_steps)
-                or (max_steps is not None and steps >= max_steps)
+            info = infos[w]
+            if info.get("is_success", 0.0) and first[w] is None:
+                first[w] = int(t[w])
+            end = bool(
+                terminated[w]
+                or truncated[w]
+                or t[w] == limit - 1
+                or (first[w] is not None and t[w] - first[w] >= hold_steps)
+                or steps >= budget
             )
-            buf["obs"].append(obs)
-            buf["next_obs"].append(next_obs)
-            buf["act"].append(np.asarray(action, dtype=np.float32))
-            buf["lab"].append(np.asarray(label, dtype=np.float32))
-            buf["rew"].append(float(reward))
+            buf["obs"].append(world_obs[w])
+            buf["next_obs"].append({k: v[w].copy() for k, v in next_obs.items()})  # a reset overwrites the row
+            buf["act"].append(np.asarray(actions[w], dtype=np.float32))
+            buf["lab"].append(np.asarray(labels[w], dtype=np.float32))
+            buf["rew"].append(float(rewards[w]))
             buf["end"].append(float(end))
-            obs = next_obs
+            last[w] = len(buf["end"]) - 1
+            last_success[w] = float(info.get("is_success", 0.0))
+            t[w] += 1
             if end:
                 successes.append(float(info.get("is_success", 0.0)))
-                break
+                if started < n_episodes and steps < budget:
+                    reset[w] = True
+                    started += 1
+                else:
+                    active[w] = False
+        if reset.any():  # the next episode of each world that ended, unseeded: its own generator goes on
+            fresh, _ = venv.reset_worlds(reset, [None] * n, None)
+            for k in next_obs:
+                next_obs[k][reset] = fresh[k][reset]
+            t[reset] = 0
+            for w in np.flatnonzero(reset).tolist():
+                first[w] = None
+        obs = next_obs
     if steps == 0:
         return Transitions()
     stack = lambda rows: {k: np.stack([np.asarray(r[k], dtype=np.float64) for r in rows]) for k in OBS_KEYS}  # noqa: E731

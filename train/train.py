@@ -366,7 +366,9 @@ class Run:
         if mode == "dataset":
             return self.dataset_phase(model)
         budget = self.args.timesteps
-        env = gym.make(env_id, **self.env_kwargs)
+        # the teacher's rollouts on the native vector env, --n-envs worlds (one world: one env's episodes)
+        env = gym.make_vec(env_id, num_envs=self.n_envs, vectorization_mode="vector_entry_point",
+                           num_threads=self.env_threads, **self.env_kwargs)  # fmt: skip
         data_file = str(self.ckpt_dir / "teacher_data.npz")
         state = self.state
         it0 = 0
