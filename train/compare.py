@@ -133,7 +133,9 @@ def _fmt(x: Any, nd: int = 3) -> str:
 def markdown(rows: list[dict[str, Any]], episodes: int, seed: int) -> str:
     lines = [
         f"Held-out seeds {seed}..{seed + episodes - 1} ({episodes} episodes per policy; success = "
-        "`is_success` on the last step of the episode).",
+        "`is_success` on the last step of the episode). A row of several training seeds: the mean over the "
+        "seeds and the 95% interval across them (Student's t; IQM from 5 seeds); one seed: the Wilson "
+        "interval over the episodes.",
         "",
         "| env | policy | training seeds | success (95% CI) | steps to success (median) | final distance [m] (mean) | "
         "tcp path [m] | smoothness mean\\|a_t-a_t-1\\| | training env steps (teacher) | training wall [min] |",
