@@ -416,7 +416,7 @@ class Rack(Task):
     """The rack family: ``mode="retrieve"`` (slot to floor) or ``"store"`` (floor to slot)."""
 
     name = "rack"
-    max_episode_steps = 400  # the scripted expert needs at most ~190 (1,000 seeds per id: see README)
+    max_episode_steps = 400  # the scripted expert needs at most 200 (1,000 seeded episodes per id and control type)
     obs_fields = RACK_FIELDS
     reward_weights = {"reach": 1.0, "grasp": 0.25, "extract": 0.25, "carry": 1.0, "place": 1.0, "released": 0.25}
     control_types = ("ee_pose", "joints")
