@@ -92,8 +92,10 @@ ROBOT_OBS = ObsLayout(
             "joint positions `girder_x`, `crab_y`, `joint1`…`joint6`",
         ),
         ObsField("qd", 8, -MAX_JOINT_SPEED, MAX_JOINT_SPEED, "m/s, rad/s", "joint velocities"),
-        ObsField("tcp_pos", 3, -WORLD_BOUND, WORLD_BOUND, "m", "tcp position (analytic FK)"),
-        ObsField("tcp_vel", 3, -MAX_TCP_SPEED, MAX_TCP_SPEED, "m/s", "tcp velocity (analytic Jacobian × q̇)"),
+        ObsField(
+            "tcp_pos", 3, -WORLD_BOUND, WORLD_BOUND, "m", "tcp position (forward kinematics: v0 analytic, v1 MuJoCo's)"
+        ),
+        ObsField("tcp_vel", 3, -MAX_TCP_SPEED, MAX_TCP_SPEED, "m/s", "tcp velocity (Jacobian × q̇)"),
         ObsField("gripper_opening", 1, -0.01, 2 * C.FINGER_RANGE[1] + 0.01, "m", "distance between the pads"),
         ObsField("q_ref", 8, C.Q_LOWER, C.Q_UPPER, "m, rad", "servo targets of the 8 axes (what the actions move)"),
         ObsField("gripper_ref", 1, C.FINGER_RANGE[0], C.FINGER_RANGE[1], "m", "gripper servo target"),
