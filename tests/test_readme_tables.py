@@ -26,6 +26,8 @@ DENSE_TERMS = {
     "GantryReach": {"reward_distance"},
     "GantryPickAndPlace": {f"reward_{t}" for t in ("reach", "grasp", "lift", "carry", "place")},
     "GantryStack": {f"reward_{t}" for t in ("reach", "grasp", "lift", "carry", "place", "released", "standing")},
+    "GantryRackRetrieve": {f"reward_{t}" for t in ("reach", "grasp", "extract", "carry", "place", "released")},
+    "GantryRackStore": {f"reward_{t}" for t in ("reach", "grasp", "extract", "carry", "place", "released")},
 }
 
 
@@ -199,6 +201,9 @@ def test_observation_table_is_contiguous_and_sizes() -> None:
         if env_id.startswith("GantryStack"):  # v1 only: the robot's, then 2 boxes like pick-and-place's, the target
             box = sizes["GantryPickAndPlace"] - sizes["GantryReach"]
             n, goal_size = v1_sizes["GantryReach"] + 2 * box + 3, 6
+        elif env_id.startswith("GantryRack"):  # pick-and-place's, then the rack's pose (3 + 2) and the slot (3 + 1)
+            n, goal_size = v1_sizes["GantryPickAndPlace"] + 9, 3
+            assert f"Observation ({n} numbers" in " ".join(readme_lines_under("Rack (")), "README's rack size"
         else:
             n = (sizes if version == 0 else v1_sizes)[
                 "GantryReach" if env_id.startswith("GantryReach") else "GantryPickAndPlace"
