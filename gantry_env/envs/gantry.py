@@ -170,6 +170,7 @@ class GantryEnv(MujocoEnv):
         self._n_obs = self.obs_layout.size
         self._ramp_chunks = TARGET_RAMP_CHUNKS if frame_skip % TARGET_RAMP_CHUNKS == 0 else 1
         self._ramp_parts = np.arange(1.0, self._ramp_chunks + 1.0)[:, None]  # (n, 1) k = 1..n
+        self._ramp: np.ndarray | None = None  # (n, nu) the servo targets of this step's physics chunks
         self._unstable_warnings = 0
         #: domain randomisation (None: off); the draws of the current episode
         self.randomizer = DomainRandomizer(self.model, self.data, dr_ranges, self.obs_layout) if dr_ranges else None
@@ -198,6 +199,14 @@ class GantryEnv(MujocoEnv):
 
     # --- the Gymnasium API -----------------------------------------------------------------------
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:  # type: ignore[override]
+        self.command(action)
+        self.advance()
+        return self.outcome()
+
+    # One step in three parts (the vector env runs ``advance`` of many worlds on its threads, the other
+    # two on its main thread): the same code whether one env steps or many.
+    def command(self, action: Any) -> None:
+        """Check ``action`` (a bad one raises and changes nothing) and set the servo targets' ramp."""
         a = np.asarray(action, dtype=np.float64)
         if a.shape != self.action_space.shape:
             raise GantryValueError(
@@ -216,14 +225,22 @@ class GantryEnv(MujocoEnv):
         # The new targets are ramped in over the control period (TARGET_RAMP_CHUNKS equal parts), so
         # the servos follow a smooth ramp instead of a 40 ms staircase that would hit the force limits.
         n = self._ramp_chunks
-        if n > 1:
-            ramp = u_old + ((ctrl - u_old) / n) * self._ramp_parts  # (n, nu): u_old + du * k, k = 1..n
-            sub = self.frame_skip // n
-            for u in ramp:
-                ctrl[:] = u
-                mujoco.mj_step(self.model, self.data, nstep=sub)
-        else:
+        self._ramp = u_old + ((ctrl - u_old) / n) * self._ramp_parts if n > 1 else None  # (n, nu)
+
+    def advance(self) -> None:
+        """The physics of one control period (MuJoCo only: it releases the GIL)."""
+        ramp = self._ramp
+        if ramp is None:
             mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+            return
+        ctrl = self.data.ctrl
+        sub = self.frame_skip // len(ramp)
+        for u in ramp:  # u_old + du * k, k = 1..n
+            ctrl[:] = u
+            mujoco.mj_step(self.model, self.data, nstep=sub)
+
+    def outcome(self) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        """Observation, reward, terminated, truncated and info of the step just advanced."""
         truncated = False
         if self.version >= 1:
             truncated = self._physics_went_unstable()

@@ -183,11 +183,18 @@ class GantryVectorEnv(VectorEnv):
         if not np.isfinite(a).all():
             bad = sorted({int(i) for i in np.argwhere(~np.isfinite(a))[:, 0]})
             raise GantryValueError(f"actions must be finite; NaN or inf in the actions of world(s) {bad}")
+        # the command law and the outcome of every world on this thread, the physics of all of them on
+        # the pool's threads while this one waits: Python running beside the physics threads would
+        # hold the GIL they need between their MuJoCo calls (measured: slower than one thread)
+        stepping = ~self._autoreset
+        every = range(self.num_envs)
+        self._command(every, a, stepping)
         if self._pool is None:
-            self._step_chunk(self._chunks[0], a)
+            self._advance(every, stepping)
         else:
-            for f in [self._pool.submit(self._step_chunk, c, a) for c in self._chunks]:
+            for f in [self._pool.submit(self._advance, c, stepping) for c in self._chunks]:
                 f.result()
+        self._finish(every, stepping)
         infos: list[dict[str, Any]] = []
         finals: list[tuple[Any, Any] | None] = []
         for i, (obs, reward, terminated, truncated, info, final) in enumerate(self._results):
@@ -226,18 +233,28 @@ class GantryVectorEnv(VectorEnv):
             env.close()
 
     # --- internals -------------------------------------------------------------------------------
-    def _step_chunk(self, worlds: range, actions: np.ndarray) -> None:
-        """Step (or autoreset) the worlds ``worlds`` (one thread's share); results into ``self._results``."""
+    def _command(self, worlds: range, actions: np.ndarray, stepping: np.ndarray) -> None:
+        for i in worlds:
+            if stepping[i]:
+                self.envs[i].command(actions[i])
+
+    def _advance(self, worlds: range, stepping: np.ndarray) -> None:
+        for i in worlds:
+            if stepping[i]:
+                self.envs[i].advance()
+
+    def _finish(self, worlds: range, stepping: np.ndarray) -> None:
+        """Outcomes (or next_step autoresets) of ``worlds``; results into ``self._results``."""
         limit = self.max_episode_steps
         same_step = self.autoreset_mode == AutoresetMode.SAME_STEP
         for i in worlds:
             env = self.envs[i]
-            if self._autoreset[i]:  # next_step: this step is the reset of the world whose episode ended
+            if not stepping[i]:  # next_step: this step is the reset of the world whose episode ended
                 obs, info = env.reset()
                 self._elapsed[i] = 0
                 self._results[i] = (obs, 0.0, False, False, info, None)
                 continue
-            obs, reward, terminated, truncated, info = env.step(actions[i])
+            obs, reward, terminated, truncated, info = env.outcome()
             self._elapsed[i] += 1
             truncated = truncated or bool(self._elapsed[i] >= limit)
             final = None
