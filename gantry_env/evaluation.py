@@ -563,9 +563,8 @@ def _run_vector(
                         seeds: list[int | None] = [None] * n
                         seeds[w] = seed + next_episode
                         new, _ = venv.reset_worlds(mask, seeds, None)
-                        obs["observation"][w] = new["observation"][w]
-                        obs["achieved_goal"][w] = new["achieved_goal"][w]
-                        obs["desired_goal"][w] = new["desired_goal"][w]
+                        for k in obs:
+                            obs[k][w] = new[k][w]
                         tracks[w] = _Episode(seed + next_episode, obs["observation"][w, tcp], low, high)
                         actors[w].reset()
                         episode_of[w] = next_episode
@@ -661,14 +660,13 @@ def evaluate_policy(
         low, high = action_space.low, action_space.high
         frames: list[np.ndarray] = []
         results: list[EpisodeResult] = []
-        iterator: Any = range(episodes)
-        if progress:
+        iterator: Any = range(episodes if num_envs == 1 else 0)  # num_envs > 1: the vector env's loop runs them
+        if progress and num_envs == 1:
             from tqdm.auto import tqdm
 
             iterator = tqdm(iterator, desc=f"{env_id} {control_type}", unit="ep", leave=False, mininterval=1.0)
         t0 = time.perf_counter()
         if num_envs > 1:
-            iterator = range(0)  # the vector env's loop below runs the episodes
             results = _run_vector(
                 env_id, control_type, policy, scripted, episodes, int(seed), num_envs, num_threads, video is not None,
                 frames, tcp, low, high,

@@ -272,10 +272,7 @@ class GantryEnv(MujocoEnv):
         mujoco.mj_forward(self.model, self.data)
         self._delayed.clear()
         if self.randomizer is not None and self.randomizer.latency:  # the first steps hold the home targets
-            hold = np.zeros(ACTION_SIZES[self.version][self.control_type])
-            lo, hi = C.FINGER_RANGE
-            hold[-1] = 2.0 * (self.sim.gripper_ref - lo) / (hi - lo) - 1.0
-            self._delayed.extend(hold.copy() for _ in range(self.randomizer.latency))
+            self._delayed.extend(self.robot.hold_action() for _ in range(self.randomizer.latency))
         obs, info = self._observe()
         if self.version >= 1:
             info["physics_unstable"] = False  # the same key as every step's

@@ -218,6 +218,13 @@ class GantryRobot:
         f_ref += min(max(f_target - f_ref, -self.finger_step), self.finger_step)
         sim.set_gripper_ref(f_ref)
 
+    def hold_action(self) -> FloatArray:
+        """The action that keeps every servo target where it is: no displacement, and the gripper number
+        of the gripper's current target (the inverse of :meth:`apply_action`'s gripper mapping)."""
+        hold = np.zeros(self.action_space.shape)
+        hold[-1] = 2.0 * (self.sim.gripper_ref - self.finger_low) / (self.finger_high - self.finger_low) - 1.0
+        return hold
+
     def _hold_blocked_axes(self, q_new: FloatArray, dq: FloatArray) -> None:
         """v1: a gantry axis whose arm touches the frame (or a fixed obstacle) holds where it is.
 

@@ -3,21 +3,22 @@
 ``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point", num_threads=T)`` builds
 a :class:`GantryVectorEnv` for every registered id. It holds N :class:`~gantry_env.envs.gantry.GantryEnv`
 worlds, each with its own ``MjModel``/``MjData`` (so that domain randomisation can change one world's
-model without touching the others), and steps them on T persistent threads, each looping over its
-own contiguous share of the worlds.
+model without touching the others). A step is the single env's step in its three parts: the command
+law (``GantryEnv.command``) and the outcome (``GantryEnv.outcome``: observation, reward, info) of
+every world on the calling thread, the physics (``GantryEnv.advance``: MuJoCo only, which releases the
+GIL) of all worlds on T persistent threads, each looping over its own contiguous share of the worlds,
+while the calling thread waits (Python running beside the physics threads holds the GIL they need
+between their MuJoCo calls: measured slower with 2 threads than with 1).
 
 One implementation: world i *is* the single env (the robot, task and reward code are the same
 objects, not a batched copy), so env i of the vector env gives exactly what ``gymnasium.make(id)``
 gives for the same seed and actions (``tests/test_vector.py`` checks every id and control type
 through episode ends and autoresets). What the vector env adds is what ``gymnasium.make`` adds to
 one env (the episode limit, the autoreset) and the batching of actions, observations and infos.
-
-Why threads and not batched numpy: MuJoCo releases the GIL while it steps, so while one thread's
-world is in ``mj_step`` another thread runs its world's command law, observation and reward; on a
-2-core CPU this overlap is what the second core buys (``benchmarks/vector_throughput.py``). Batched
-numpy for the command law and the observation would need a second implementation of them whose
-per-world arithmetic matches the single env's to the last bit (contact-rich episodes amplify a 1e-16
-difference to centimetres within a few hundred steps); see the vector-env section of README.
+Batched numpy for the command law and the observation would need a second implementation of them
+whose per-world arithmetic matches the single env's to the last bit (contact-rich episodes amplify a
+1e-16 difference to centimetres within a few hundred steps); only the physics runs in parallel
+(``benchmarks/vector_throughput.py``, the vector-env section of README).
 
 Autoreset: ``metadata["autoreset_mode"]`` is ``AutoresetMode.NEXT_STEP`` by default (gymnasium's own
 default: the step after an episode's last one resets that world and returns its first observation,
@@ -96,7 +97,6 @@ class GantryVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.control_type = first.control_type
-        self.task = first.task  # world 0's task: its compute_reward is every world's (same arguments)
         n = self.num_envs
         obs_space: spaces.Dict = first.observation_space  # type: ignore[assignment]
         self._keys = tuple(obs_space.spaces)  # observation, achieved_goal, desired_goal
@@ -110,7 +110,6 @@ class GantryVectorEnv(VectorEnv):
         bounds = np.linspace(0, n, self.num_threads + 1).round().astype(int)
         self._chunks = [range(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
         self._pool = ThreadPoolExecutor(self.num_threads) if self.num_threads > 1 else None
-        self._results: list[Any] = [None] * n
 
     # --- the VectorEnv API ----------------------------------------------------------------------
     def reset(
@@ -187,17 +186,16 @@ class GantryVectorEnv(VectorEnv):
         # the pool's threads while this one waits: Python running beside the physics threads would
         # hold the GIL they need between their MuJoCo calls (measured: slower than one thread)
         stepping = ~self._autoreset
-        every = range(self.num_envs)
-        self._command(every, a, stepping)
+        for i in np.flatnonzero(stepping).tolist():
+            self.envs[i].command(a[i])
         if self._pool is None:
-            self._advance(every, stepping)
+            self._advance(range(self.num_envs), stepping)
         else:
             for f in [self._pool.submit(self._advance, c, stepping) for c in self._chunks]:
                 f.result()
-        self._finish(every, stepping)
         infos: list[dict[str, Any]] = []
         finals: list[tuple[Any, Any] | None] = []
-        for i, (obs, reward, terminated, truncated, info, final) in enumerate(self._results):
+        for i, (obs, reward, terminated, truncated, info, final) in enumerate(self._finish(stepping)):
             self._write_obs(i, obs)
             self._rewards[i] = reward
             self._terminations[i] = terminated
@@ -233,26 +231,22 @@ class GantryVectorEnv(VectorEnv):
             env.close()
 
     # --- internals -------------------------------------------------------------------------------
-    def _command(self, worlds: range, actions: np.ndarray, stepping: np.ndarray) -> None:
-        for i in worlds:
-            if stepping[i]:
-                self.envs[i].command(actions[i])
-
     def _advance(self, worlds: range, stepping: np.ndarray) -> None:
         for i in worlds:
             if stepping[i]:
                 self.envs[i].advance()
 
-    def _finish(self, worlds: range, stepping: np.ndarray) -> None:
-        """Outcomes (or next_step autoresets) of ``worlds``; results into ``self._results``."""
+    def _finish(self, stepping: np.ndarray) -> list[tuple[Any, float, bool, bool, dict[str, Any], Any]]:
+        """Per world (obs, reward, terminated, truncated, info, same_step's final (obs, info) or None):
+        the outcome of the step just advanced, or the next_step autoreset of a world that was not stepping."""
         limit = self.max_episode_steps
         same_step = self.autoreset_mode == AutoresetMode.SAME_STEP
-        for i in worlds:
-            env = self.envs[i]
+        results: list[tuple[Any, float, bool, bool, dict[str, Any], Any]] = []
+        for i, env in enumerate(self.envs):
             if not stepping[i]:  # next_step: this step is the reset of the world whose episode ended
                 obs, info = env.reset()
                 self._elapsed[i] = 0
-                self._results[i] = (obs, 0.0, False, False, info, None)
+                results.append((obs, 0.0, False, False, info, None))
                 continue
             obs, reward, terminated, truncated, info = env.outcome()
             self._elapsed[i] += 1
@@ -262,7 +256,8 @@ class GantryVectorEnv(VectorEnv):
                 final = (obs, info)
                 obs, info = env.reset()
                 self._elapsed[i] = 0
-            self._results[i] = (obs, reward, terminated, truncated, info, final)
+            results.append((obs, reward, terminated, truncated, info, final))
+        return results
 
     def _seeds(self, seed: int | Sequence[int | None] | None) -> list[int | None]:
         if seed is None:
