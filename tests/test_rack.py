@@ -15,6 +15,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
+from expert_runs import SLOW_EPISODES, check_expert_runs
 
 import gantry_env  # noqa: F401
 from gantry_env.envs import GantryEnv
@@ -26,8 +27,6 @@ from gantry_env.policies import make_scripted_policy
 
 H = C.OBJECT_HALF_SIZE
 IDS = ("GantryRackRetrieve-v1", "GantryRackStore-v1", "GantryRackRetrieveDense-v1", "GantryRackStoreDense-v1")
-SLOW_EPISODES = 1000
-SLOW_MIN_SUCCESS = 0.99
 POSE = {"rack_pos": np.array([0.55, 0.1, 0.0]), "rack_yaw": 0.3}  # a rack pose the tests set up
 
 
@@ -341,13 +340,5 @@ def test_dense_ids_step_the_sparse_ids_episodes(stem: str) -> None:
 def test_expert_1000_episodes(env_id: str, control_type: str) -> None:
     env = gym.make(env_id, control_type=control_type)
     results = [run_expert(env, seed) for seed in range(SLOW_EPISODES)]
-    rate = np.mean([r[0] for r in results])
-    steps = [r[1] for r in results if r[1] is not None]
-    contacts = sum(r[2] for r in results)
-    print(
-        f"\n{env_id} {control_type}: success {rate:.4f} over {SLOW_EPISODES} seeded episodes, steps to success "
-        f"max {max(steps)} of {env.spec.max_episode_steps}, robot-rack/frame contact steps {contacts}"
-    )
-    failed = [seed for seed, r in enumerate(results) if not r[0]]
-    assert rate >= SLOW_MIN_SUCCESS, f"failed seeds: {failed[:20]}"
-    assert contacts == 0
+    check_expert_runs(f"{env_id} {control_type}", results, env.spec.max_episode_steps,
+                      "robot-rack/frame contact steps", max_contacts=0)  # fmt: skip

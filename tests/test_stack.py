@@ -14,6 +14,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
+from expert_runs import SLOW_EPISODES, check_expert_runs
 
 import gantry_env  # noqa: F401
 from gantry_env.envs import GantryEnv
@@ -25,8 +26,6 @@ from gantry_env.model import constants as C
 from gantry_env.policies import make_scripted_policy
 
 H = C.OBJECT_HALF_SIZE
-SLOW_EPISODES = 1000
-SLOW_MIN_SUCCESS = 0.99
 
 
 def _boxes(obs: dict[str, np.ndarray], n: int) -> np.ndarray:
@@ -276,12 +275,5 @@ def test_expert_places_each_box_on_the_one_below_at_its_yaw() -> None:
 def test_expert_1000_episodes(control_type: str, n: int) -> None:
     env = gym.make("GantryStack-v1", control_type=control_type, n_boxes=n)
     results = [run_expert(env, seed) for seed in range(SLOW_EPISODES)]
-    rate = np.mean([r[0] for r in results])
-    steps = [r[1] for r in results if r[1] is not None]
-    contacts = sum(r[2] for r in results)
-    print(
-        f"\nGantryStack-v1 n_boxes={n} {control_type}: success {rate:.4f} over {SLOW_EPISODES} seeded episodes, "
-        f"steps to success max {max(steps)} of {env.spec.max_episode_steps}, contacts with other boxes {contacts}"
-    )
-    failed = [seed for seed, r in enumerate(results) if not r[0]]
-    assert rate >= SLOW_MIN_SUCCESS, f"failed seeds: {failed[:20]}"
+    check_expert_runs(f"GantryStack-v1 n_boxes={n} {control_type}", results, env.spec.max_episode_steps,
+                      "contacts with other boxes")  # fmt: skip
