@@ -291,3 +291,20 @@ def test_teacher_rollouts_on_several_worlds() -> None:
     np.testing.assert_array_equal(data.obs["desired_goal"][:3], np.stack(starts))  # step 0: worlds 0, 1, 2
     short = teacher.rollout(venv, 7, hold_steps=2, seed=10, max_steps=50)
     assert short.n_steps == 50 and short.ends[-1] == 1.0
+
+
+@pytest.mark.parametrize(("n", "shape"), [(1, (1, 1)), (3, (1, 3)), (5, (2, 3)), (7, (3, 3))])
+def test_compare_figures_wrap_at_three_panels_a_row(n: int, shape: tuple[int, int]) -> None:
+    """One panel per env id, at most three a row (five ids would otherwise make a figure 28 inches wide)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from train.compare import _panels
+
+    fig, axes = _panels(plt, n, (5.0, 4.0))
+    assert len(axes) == n and all(ax.get_visible() for ax in axes)
+    assert len(fig.axes) == shape[0] * shape[1]
+    assert tuple(fig.get_size_inches()) == (5.0 * shape[1], 4.0 * shape[0])
+    plt.close(fig)

@@ -165,8 +165,8 @@ def bar_chart(rows: list[dict[str, Any]], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     envs = sorted({r["env_id"] for r in rows})
-    fig, axes = plt.subplots(1, len(envs), figsize=(5.5 * len(envs), 4), squeeze=False)
-    for ax, env_id in zip(axes[0], envs, strict=True):
+    fig, axes = _panels(plt, len(envs), (5.5, 4.5))
+    for ax, env_id in zip(axes, envs, strict=False):
         rs = [r for r in rows if r["env_id"] == env_id]
         x = np.arange(len(rs))
         y = np.array([r["success_rate"] for r in rs])
@@ -193,8 +193,8 @@ def curves(runs: list[tuple[Path, dict[str, Any]]], path: Path, extra_dirs: list
     envs = sorted({m.get("env_id", "?") for _, m in items})
     if not envs:
         return
-    fig, axes = plt.subplots(1, len(envs), figsize=(6 * len(envs), 4), squeeze=False)
-    for ax, env_id in zip(axes[0], envs, strict=True):
+    fig, axes = _panels(plt, len(envs), (6, 4))
+    for ax, env_id in zip(axes, envs, strict=False):
         groups: dict[str, list[Path]] = {}
         for d, m in items:
             if m.get("env_id") == env_id and (d / "curve.json").exists():
@@ -219,6 +219,21 @@ def curves(runs: list[tuple[Path, dict[str, Any]]], path: Path, extra_dirs: list
         ax.legend(fontsize=8)
     fig.tight_layout()
     _save_fig(fig, path)
+
+
+#: panels per row of the figures (one panel per env id)
+PANEL_COLUMNS = 3
+
+
+def _panels(plt: Any, n: int, size: tuple[float, float]) -> tuple[Any, list[Any]]:
+    """A figure of ``n`` panels, at most :data:`PANEL_COLUMNS` a row, each ``size`` inches; unused panels hidden."""
+    cols = min(n, PANEL_COLUMNS)
+    rows = -(-n // cols)
+    fig, grid = plt.subplots(rows, cols, figsize=(size[0] * cols, size[1] * rows), squeeze=False)
+    axes = list(grid.ravel())
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    return fig, axes[:n]
 
 
 def _guess_env(d: Path) -> str:
