@@ -22,6 +22,7 @@ import pytest
 import gantry_env
 from gantry_env.envs import GantryEnv
 from gantry_env.envs.tasks import pick_and_place, rack, reach, stack
+from gantry_env.errors import GantryValueError
 from gantry_env.model import constants as C
 from gantry_env.policies import make_scripted_policy
 from gantry_env.registration import control_types_of
@@ -834,6 +835,28 @@ def test_sb3_her_smoke(env_id: str) -> None:
     np.testing.assert_allclose(batch.rewards.numpy().ravel(), expected, atol=1e-6)
     action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
     assert env.action_space.contains(action)
+
+
+@pytest.mark.parametrize("env_id", ["GantryStack-v1", "GantryRackRetrieve-v1"])
+def test_sb3_her_on_the_tasks_whose_reward_reads_the_info(env_id: str) -> None:
+    """Stack and rack success reads the step's info (held, at rest): SB3's HER relabels with the stored
+    infos when ``copy_info_dict=True``; without it the reward says what is missing and how to keep it."""
+    from stable_baselines3 import SAC, HerReplayBuffer
+
+    def model(copy_info: bool) -> SAC:
+        env = gymnasium.make(env_id, max_episode_steps=20)
+        kwargs = {"n_sampled_goal": 4, "goal_selection_strategy": "future", "copy_info_dict": copy_info}
+        return SAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer, replay_buffer_kwargs=kwargs,
+                   learning_starts=40, batch_size=32, buffer_size=1000, policy_kwargs={"net_arch": [16, 16]},
+                   seed=0, device="cpu", verbose=0)  # fmt: skip
+
+    m = model(True)
+    m.learn(64)
+    assert m.num_timesteps == 64
+    batch = m.replay_buffer.sample(64)
+    assert set(np.unique(batch.rewards.numpy())) <= {-1.0, 0.0}
+    with pytest.raises(GantryValueError, match=r"reads info\['(max_)?box_speed'\].*copy_info_dict"):
+        model(False).learn(64)
 
 
 def test_a_first_reset_that_raises_leaves_the_made_env_usable() -> None:

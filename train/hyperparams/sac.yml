@@ -34,3 +34,38 @@ GantryPickAndPlace-v0: &pnp
 
 GantryPickAndPlaceDense-v0:
   <<: *pnp
+
+# v1 families of the report's application (#10): the pick-and-place network and DAgger recipe, 4 worlds
+# (the teacher's rollouts and the student's predictions batched over them; a plain run takes one
+# gradient step per 4 env steps). Longer episodes (stack 2 boxes: ~240 expert steps, rack: ~150), so
+# fewer DAgger episodes per iteration within the 500,000-step budget.
+GantryStack-v1: &stack
+  <<: *pnp
+  env_kwargs: {control_type: ee}
+  n_envs: 4
+  buffer_size: 500000
+  learning_starts: 4000  # > 4 worlds x the 600-step episode limit (HER samples whole episodes)
+  # the success of these tasks reads the step's info (box held, at rest): HER must keep the infos
+  replay_buffer_kwargs: {n_sampled_goal: 4, goal_selection_strategy: future, copy_info_dict: true}
+  train_freq: 1
+  gradient_steps: 1
+  teacher: {demo_episodes: 200, hold_steps: 100, bc_updates: 6000, dagger_iterations: 12, dagger_episodes: 60,
+            dagger_updates: 5000, bc_batch_size: 512, final_updates: 10000}
+
+GantryStackDense-v1:
+  <<: *stack
+
+GantryRackRetrieve-v1: &rack
+  <<: *stack
+  env_kwargs: {control_type: ee_pose}
+  teacher: {demo_episodes: 200, hold_steps: 100, bc_updates: 6000, dagger_iterations: 12, dagger_episodes: 80,
+            dagger_updates: 5000, bc_batch_size: 512, final_updates: 10000}
+
+GantryRackRetrieveDense-v1:
+  <<: *rack
+
+GantryRackStore-v1:
+  <<: *rack
+
+GantryRackStoreDense-v1:
+  <<: *rack

@@ -35,14 +35,30 @@ def goal_distance(a: FloatArray, b: FloatArray) -> FloatArray:
 
 
 def info_column(info: Any, key: str, batch_shape: tuple[int, ...]) -> FloatArray:
-    """``info[key]`` as an array of ``batch_shape``: info is one dict, or a sequence/array of dicts (HER)."""
+    """``info[key]`` as an array of ``batch_shape``: info is one dict, or a sequence/array of dicts (HER).
+
+    A reward that reads the step's info (whether the box is held, at rest) needs the infos of the
+    relabelled transitions: SB3's ``HerReplayBuffer`` keeps them only with ``copy_info_dict=True``
+    (otherwise it passes empty dicts); a missing key says so.
+    """
+    if isinstance(info, Mapping):
+        dicts: list[Any] = [info]
+    elif isinstance(info, np.ndarray | Sequence):
+        dicts = list(np.ravel(np.asarray(info, dtype=object)))
+    else:
+        raise GantryValueError(f"info must be a dict or a sequence of dicts; got {type(info).__name__}")
+    missing = sum(1 for d in dicts if not isinstance(d, Mapping) or key not in d)
+    if missing:
+        raise GantryValueError(
+            f"this task's reward reads info[{key!r}] of the step, and {missing} of the {len(dicts)} infos "
+            "given lack it: pass the infos that step() returned (SB3's HerReplayBuffer keeps them only "
+            "with replay_buffer_kwargs={'copy_info_dict': True})"
+        )
     if isinstance(info, Mapping):
         v = np.asarray(info[key], dtype=np.float64)
         return v if v.shape == batch_shape else np.broadcast_to(v, batch_shape)
-    if isinstance(info, np.ndarray | Sequence):
-        col = np.array([d[key] for d in np.ravel(np.asarray(info, dtype=object))], dtype=np.float64)
-        return col.reshape(batch_shape)
-    raise GantryValueError(f"info must be a dict or a sequence of dicts; got {type(info).__name__}")
+    col = np.array([d[key] for d in dicts], dtype=np.float64)
+    return col.reshape(batch_shape)
 
 
 def _finite(x: Any, name: str, what: str) -> float:
