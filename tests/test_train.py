@@ -137,6 +137,29 @@ def test_teacher_tiny_budget(tmp_path: Path, mode: str) -> None:
         assert any(r["phase"].startswith("dagger") for r in curve)
 
 
+def test_demos_carry_their_infos_into_her_on_a_reward_that_reads_them(tmp_path: Path) -> None:
+    """The rack's success reads the step's info: the demonstrations go into the HER buffer with their
+    steps' infos (without them SB3 relabels with empty dicts and the reward raises)."""
+    out = tmp_path / "rack"
+    argv = _args("sac", "GantryRackRetrieve-v1", 700, out, "--teacher", "demos", "--hp", "n_envs=1", *TEACHER_TINY)
+    assert T.main(argv) == 0
+    meta = json.loads((out / "policy.json").read_text())
+    assert 0 < meta["teacher_env_steps"] < meta["env_steps_used"] <= 700  # demonstrations, then SAC+HER
+
+
+def test_rollout_keeps_the_step_infos_only_when_asked() -> None:
+    from train import teacher
+
+    venv = gym.make_vec("GantryRackRetrieve-v1", num_envs=2, vectorization_mode="vector_entry_point")
+    kept = teacher.rollout(venv, 2, hold_steps=1, max_steps=60, seed=0, keep_infos=True)
+    plain = teacher.rollout(venv, 2, hold_steps=1, max_steps=60, seed=0)
+    assert plain.infos is None and kept.infos is not None and len(kept.infos) == kept.n_steps == 60
+    assert all({"box_speed", "grasped", "is_success"} <= set(i) for i in kept.infos)
+    np.testing.assert_array_equal(kept.actions, plain.actions)
+    both = kept.extend(kept)
+    assert both.infos is not None and len(both.infos) == 120 and kept.extend(plain).infos is None
+
+
 def test_bc_learns_the_teacher_on_reach(tmp_path: Path) -> None:
     """BC must actually fit the teacher: the cloned actor's error on teacher labels drops a lot."""
     from stable_baselines3 import SAC, HerReplayBuffer

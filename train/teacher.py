@@ -40,6 +40,9 @@ class Transitions:
     rewards: np.ndarray | None = None  # (N,)
     ends: np.ndarray | None = None  # (N,) 1.0 on the last step of an episode (a time-limit end)
     successes: list[float] = field(default_factory=list)  # per episode: success at its last step
+    #: (N,) each step's info as ``step`` returned it, if the rollout kept them (``keep_infos``): what an
+    #: off-policy run's HER needs to relabel a task whose reward reads the info (stack, rack); not saved
+    infos: list[dict[str, Any]] | None = None
 
     @property
     def n_steps(self) -> int:
@@ -59,6 +62,7 @@ class Transitions:
             rewards=cat([self.rewards, other.rewards]),
             ends=cat([self.ends, other.ends]),
             successes=self.successes + other.successes,
+            infos=None if self.infos is None or other.infos is None else self.infos + other.infos,
         )
 
     def save(self, path: str | os.PathLike[str]) -> None:
@@ -92,6 +96,7 @@ def rollout(
     max_steps: int | None = None,
     rng: np.random.Generator | None = None,
     seed: int | None = None,
+    keep_infos: bool = False,
 ) -> Transitions:
     """Run ``n_episodes`` (at most ``max_steps`` env steps in all) and label every state with the teacher.
 
@@ -102,13 +107,13 @@ def rollout(
     probability ``beta``, the student's otherwise. An episode ends at the env's time limit or
     ``hold_steps`` steps after its first success (the budget counts every step: time spent holding a
     finished task teaches little), or when the budget is spent. Transitions are kept in step order,
-    the worlds of one step in world order.
+    the worlds of one step in world order. ``keep_infos``: keep each step's info (``Transitions.infos``).
     """
     rng = rng or np.random.default_rng(seed)
     n = venv.num_envs
     teachers = [make_scripted_policy(w) for w in venv.envs]
     limit = int(venv.max_episode_steps)
-    buf: dict[str, list] = {k: [] for k in ("obs", "next_obs", "act", "lab", "rew", "end")}
+    buf: dict[str, list] = {k: [] for k in ("obs", "next_obs", "act", "lab", "rew", "end", "info")}
     successes: list[float] = []
     steps = 0
     budget = max_steps if max_steps is not None else np.inf
@@ -163,6 +168,8 @@ def rollout(
             buf["lab"].append(np.asarray(labels[w], dtype=np.float32))
             buf["rew"].append(float(rewards[w]))
             buf["end"].append(float(end))
+            if keep_infos:
+                buf["info"].append(dict(info))
             last[w] = len(buf["end"]) - 1
             last_success[w] = float(info.get("is_success", 0.0))
             t[w] += 1
@@ -192,6 +199,7 @@ def rollout(
         rewards=np.asarray(buf["rew"]),
         ends=np.asarray(buf["end"]),
         successes=successes,
+        infos=buf["info"] if keep_infos else None,
     )
 
 
@@ -263,12 +271,17 @@ def set_exploration_std(model: Any, log_std: float) -> None:
 
 
 def add_to_replay_buffer(model: Any, data: Transitions) -> None:
-    """Append the transitions to an off-policy model's (HER) replay buffer, one env at a time."""
+    """Append the transitions to an off-policy model's (HER) replay buffer, one env at a time.
+
+    Each transition carries its step's info where the rollout kept them (``keep_infos``), so HER can
+    relabel a reward that reads the info; otherwise only the time-limit flag."""
     rb = model.replay_buffer
     for i in range(data.n_steps):
         obs = {k: data.obs[k][i : i + 1] for k in OBS_KEYS}
         nxt = {k: data.next_obs[k][i : i + 1] for k in OBS_KEYS}
         done = np.array([data.ends[i] > 0.5])
         # episodes end on a time limit (or a success hold): not a true terminal state
-        infos = [{"TimeLimit.truncated": bool(done[0]), "is_success": 0.0}]
+        info = {"is_success": 0.0} if data.infos is None else dict(data.infos[i])
+        info["TimeLimit.truncated"] = bool(done[0])
+        infos = [info]
         rb.add(obs, nxt, data.actions[i : i + 1], np.array([data.rewards[i]]), done, infos)

@@ -366,6 +366,8 @@ class Run:
         if mode == "dataset":
             return self.dataset_phase(model)
         budget = self.args.timesteps
+        # the steps' infos go into the replay buffer with the transitions if off-policy RL follows
+        keep = self.args.algo in ("sac", "tqc") and not (mode in CLONING_MODES and self.args.no_finetune)
         # the teacher's rollouts on the native vector env, --n-envs worlds (one world: one env's episodes)
         env = gym.make_vec(env_id, num_envs=self.n_envs, vectorization_mode="vector_entry_point",
                            num_threads=self.env_threads, **self.env_kwargs)  # fmt: skip
@@ -383,6 +385,7 @@ class Run:
                 hold_steps=cfg["hold_steps"],
                 max_steps=budget,
                 seed=self.args.seed + 1_000_000,
+                keep_infos=keep,
             )
             model.num_timesteps = data.n_steps
             print(
@@ -415,6 +418,7 @@ class Run:
                     max_steps=left,
                     rng=rng,
                     seed=self.args.seed + 2_000_000 + 10_000 * it,
+                    keep_infos=keep,
                 )
                 data = data.extend(new)
                 model.num_timesteps = int(model.num_timesteps) + new.n_steps
