@@ -331,3 +331,54 @@ def test_compare_figures_wrap_at_three_panels_a_row(n: int, shape: tuple[int, in
     assert len(fig.axes) == shape[0] * shape[1]
     assert tuple(fig.get_size_inches()) == (5.0 * shape[1], 4.0 * shape[0])
     plt.close(fig)
+
+
+def test_box_yaw_features_are_the_quarter_turns_of_the_observed_yaws() -> None:
+    """train.features.BoxYawFeatures: SB3's flattened observation, then cos/sin of 4x the turn of each box
+    from the gripper and of each box from the one before, from the same functions the teacher uses."""
+    import torch as th
+
+    from gantry_env.envs.robot import gripper_yaw, tcp_rotation
+    from gantry_env.envs.tasks.pick_and_place import box_yaw
+    from train.features import BoxYawFeatures, extractor_kwargs
+
+    env = gym.make("GantryStack-v1", n_boxes=3)
+    layout = env.unwrapped.obs_layout
+    ext = BoxYawFeatures(env.observation_space, **extractor_kwargs("box_yaw", layout))
+    obs, _ = env.reset(seed=3)
+    for _ in range(5):
+        obs, *_ = env.step(env.action_space.sample())
+    got = ext({k: th.as_tensor(v[None], dtype=th.float64) for k, v in obs.items()})[0].numpy()
+    o = obs["observation"]
+    g = gripper_yaw(tcp_rotation(layout, o))
+    y = [box_yaw(layout.get(o, n)) for n in ("object_quat", "object_1_quat", "object_2_quat")]
+    turns = [y[0] - g, y[1] - g, y[2] - g, y[0] - y[1], y[1] - y[2]]
+    want = np.array([f(4 * t) for t in turns for f in (np.cos, np.sin)])
+    flat = np.concatenate([obs[k] for k in env.observation_space.spaces])  # CombinedExtractor: the space's key order
+    assert ext.features_dim == flat.size + 10 == got.size
+    np.testing.assert_allclose(got[-10:], want, atol=1e-9)
+    np.testing.assert_allclose(got[:-10], flat, atol=1e-12)
+    with pytest.raises(ValueError, match="unknown features_extractor_class 'nope'; valid: box_yaw"):
+        extractor_kwargs("nope", layout)
+    with pytest.raises(ValueError, match=r"needs box quaternions"):
+        extractor_kwargs("box_yaw", gym.make("GantryReach-v1").unwrapped.obs_layout)
+
+
+def test_a_named_features_extractor_trains_saves_and_loads(tmp_path: Path) -> None:
+    """``features_extractor_class: box_yaw`` in the hyperparameters (as in GantryStack-v1's entry): the arguments
+    come from the env's layout, and the saved policy loads with its extractor."""
+    out = tmp_path / "stack"
+    pk = "policy_kwargs={net_arch: [16], features_extractor_class: box_yaw}"  # as the YAML's, smaller
+    argv = _args("sac", "GantryStack-v1", 700, out, "--teacher", "dagger", "--no-finetune", "--hp", pk, *TEACHER_TINY)
+    assert T.main(argv) == 0
+    model, _ = sb3io.load_sb3_model(out / "policy.zip")
+    assert type(model.policy.actor.features_extractor).__name__ == "BoxYawFeatures"
+    meta = json.loads((out / "policy.json").read_text())
+    assert meta["hyperparams"]["policy_kwargs"]["features_extractor_class"] == "box_yaw"
+
+
+def test_teacher_transitions_in_the_replay_buffer_need_one_env(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    argv = _args("sac", "GantryReach-v0", 700, tmp_path / "r", "--teacher", "demos", "--n-envs", "2")
+    assert T.main(argv) == 2
+    assert "needs --n-envs 1 (got 2)" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()

@@ -214,6 +214,10 @@ class Run:
         self.hp = load_hyperparams(args.algo, args.env, args.hp, Path(args.hyperparams) if args.hyperparams else None)
         self.mode, self.dataset_id = teacher_mode(args.teacher)
         self.clones = self.mode in CLONING_MODES
+        #: the teacher's transitions go into the replay buffer: off-policy RL follows the teacher's phase
+        self.fills_replay_buffer = (
+            args.algo in ("sac", "tqc") and self.mode != "none" and not (self.clones and args.no_finetune)
+        )
         if args.teacher == "demos" and args.algo == "ppo":
             raise TrainError(
                 "--teacher demos pre-fills a replay buffer: use sac or tqc (or --teacher bc/dagger with ppo)"
@@ -235,6 +239,12 @@ class Run:
         self.n_envs = hp_n_envs if args.n_envs is None else args.n_envs
         if self.n_envs < 1:
             raise TrainError(f"--n-envs must be a positive integer; got {self.n_envs}")
+        if self.fills_replay_buffer and self.n_envs > 1:
+            raise TrainError(
+                f"--teacher {args.teacher} with {args.algo} puts the teacher's transitions into the replay buffer "
+                f"one env at a time, which needs --n-envs 1 (got {self.n_envs}); with bc/dagger, --no-finetune "
+                "keeps no replay buffer"
+            )
         self.env_threads = min(self.n_envs, os.cpu_count() or 1) if args.env_threads is None else args.env_threads
         if self.env_threads < 1:
             raise TrainError(f"--env-threads must be a positive integer; got {self.env_threads}")
@@ -286,6 +296,20 @@ class Run:
             from stable_baselines3 import HerReplayBuffer
 
             kwargs["replay_buffer_class"] = HerReplayBuffer
+        pk = kwargs.get("policy_kwargs") or {}
+        if isinstance(pk.get("features_extractor_class"), str):  # a name of train.features.EXTRACTORS
+            import gymnasium as gym
+
+            from train.features import EXTRACTORS, extractor_kwargs
+
+            name = pk["features_extractor_class"]
+            try:
+                layout = gym.make(self.args.env, **self.env_kwargs).unwrapped.obs_layout
+                fkw = extractor_kwargs(name, layout) | dict(pk.get("features_extractor_kwargs") or {})
+            except ValueError as e:
+                raise TrainError(f"{self.args.env}: {e}") from e
+            kwargs["policy_kwargs"] = {**pk, "features_extractor_class": EXTRACTORS[name],
+                                       "features_extractor_kwargs": fkw}  # fmt: skip
         try:
             return self.cls(self.policy_name, env, seed=self.args.seed, verbose=0, device="cpu", **kwargs)
         except (TypeError, ValueError, AssertionError) as e:
@@ -367,7 +391,7 @@ class Run:
             return self.dataset_phase(model)
         budget = self.args.timesteps
         # the steps' infos go into the replay buffer with the transitions if off-policy RL follows
-        keep = self.args.algo in ("sac", "tqc") and not (mode in CLONING_MODES and self.args.no_finetune)
+        keep = self.fills_replay_buffer
         # the teacher's rollouts on the native vector env, --n-envs worlds (one world: one env's episodes)
         env = gym.make_vec(env_id, num_envs=self.n_envs, vectorization_mode="vector_entry_point",
                            num_threads=self.env_threads, **self.env_kwargs)  # fmt: skip
@@ -532,7 +556,7 @@ class Run:
                 from train.teacher import set_exploration_std
 
                 set_exploration_std(model, float(self.teacher_cfg["finetune_log_std"]))
-            if off_policy and teacher_data is not None:
+            if self.fills_replay_buffer and teacher_data is not None:
                 from train.teacher import add_to_replay_buffer
 
                 add_to_replay_buffer(model, teacher_data)

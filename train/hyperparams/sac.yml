@@ -42,6 +42,9 @@ GantryPickAndPlaceDense-v0:
 GantryStack-v1: &stack
   <<: *pnp
   env_kwargs: {control_type: ee}
+  # + quarter-turn yaw features of the boxes (train/features.py): the teacher's yaw command is a
+  # 90-degree sawtooth of each box's yaw that the plain MLP did not learn (runs/stack_sac_dagger_try1)
+  policy_kwargs: {net_arch: [256, 256, 256], features_extractor_class: box_yaw}
   n_envs: 4
   buffer_size: 500000
   learning_starts: 4000  # > 4 worlds x the 600-step episode limit (HER samples whole episodes)
@@ -58,6 +61,7 @@ GantryStackDense-v1:
 GantryRackRetrieve-v1: &rack
   <<: *stack
   env_kwargs: {control_type: ee_pose}
+  policy_kwargs: {net_arch: [256, 256, 256]}
   teacher: {demo_episodes: 200, hold_steps: 100, bc_updates: 6000, dagger_iterations: 12, dagger_episodes: 80,
             dagger_updates: 5000, bc_batch_size: 512, final_updates: 10000}
 
