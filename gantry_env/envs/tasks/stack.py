@@ -208,7 +208,7 @@ class Stack(Task):
     """Stack the boxes on the target in order; dense terms reach, grasp, lift, carry, place, released, standing."""
 
     name = "stack"
-    max_episode_steps = 600  # the scripted controller needs at most ~240 steps (2 boxes), ~380 (3 boxes)
+    max_episode_steps = 600  # the scripted expert needs at most 312 steps (2 boxes), 459 (3 boxes) in 1,000 episodes
     obs_fields = stack_fields(2)
     reward_weights = {
         "reach": 1.0,
