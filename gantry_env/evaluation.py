@@ -518,10 +518,8 @@ def _run_vector(
             from gantry_env.policies import make_scripted_policy
 
             actors = [_Actor(make_scripted_policy(w)) for w in venv.envs]
-            batch_actor = None
-        else:
-            batch_actor = _Actor(policy) if getattr(policy, "predict", None) is not None else None
-            actors = [_Actor(policy) for _ in range(n)]
+        else:  # called on each world's observation as one env calls it: a network's batched float32
+            actors = [_Actor(policy) for _ in range(n)]  # forward pass differs in the last bits
         shape: tuple[int, ...] = tuple(venv.single_action_space.shape or ())
         episode_of = list(range(n))  # world -> episode index it runs (or -1: idle)
         obs, _ = venv.reset_worlds(np.ones(n, dtype=bool), [seed + i for i in range(n)], None)
@@ -532,23 +530,11 @@ def _run_vector(
             frames.append(np.asarray(venv.envs[0].render()))
         done: dict[int, EpisodeResult] = {}
         next_episode = n
-        starts = np.ones(n, dtype=bool)
         while len(done) < episodes:
-            if batch_actor is not None:
-                predict: Any = batch_actor.predict
-                if batch_actor.takes_state:
-                    act, batch_actor.state = predict(
-                        obs, state=batch_actor.state, episode_start=starts, deterministic=True
-                    )
-                else:
-                    act, _ = predict(obs, deterministic=True)
-                actions = np.asarray(act, dtype=np.float64).reshape(n, *shape)
-            else:
-                actions = np.zeros((n, *shape))
-                for w in range(n):
-                    if episode_of[w] >= 0:
-                        actions[w] = np.asarray(actors[w]({k: v[w] for k, v in obs.items()})).reshape(shape)
-            starts[:] = False
+            actions = np.zeros((n, *shape))
+            for w in range(n):
+                if episode_of[w] >= 0:
+                    actions[w] = np.asarray(actors[w]({k: v[w] for k, v in obs.items()})).reshape(shape)
             obs, rewards, terminated, truncated, infos, _ = venv.step_worlds(actions)
             if record and episode_of[0] == 0:
                 frames.append(np.asarray(venv.envs[0].render()))
@@ -568,7 +554,6 @@ def _run_vector(
                         tracks[w] = _Episode(seed + next_episode, obs["observation"][w, tcp], low, high)
                         actors[w].reset()
                         episode_of[w] = next_episode
-                        starts[w] = True
                         next_episode += 1
                     else:
                         episode_of[w] = -1

@@ -642,15 +642,15 @@ def test_vector_evaluation_gives_the_same_episodes(env_id: str, control_type: st
 
 def test_vector_evaluation_of_a_model_and_its_video(models: dict[str, Path], tmp_path: Path,
                                                     reset_frames: dict[str, np.ndarray]) -> None:  # fmt: skip
-    """An SB3 model acts on the whole batch: the same episodes as one env (its batched forward pass
-    equals the one-observation pass here); world 0 records the first episode."""
+    """An SB3 model: exactly the episodes of one env (it is called on each world's observation, as one
+    env calls it: a batched float32 forward pass differs from the one-observation pass in the last
+    bits, 4e-7 on a policy of the rack, which changed 3 of 200 held-out rack episodes); world 0
+    records the first episode."""
     model, _ = sb3io.load_sb3_model(models["tqc_ee"], None)
     one = ev.evaluate_policy(REACH, model, episodes=4, seed=1, max_episode_steps=15)
     many = ev.evaluate_policy(REACH, model, episodes=4, seed=1, max_episode_steps=15, num_envs=4)
     assert [r.seed for r in many.episode_results] == [1, 2, 3, 4]
-    for a, b in zip(one.episode_results, many.episode_results, strict=True):
-        assert a.steps == b.steps == 15
-        assert a.final_distance == pytest.approx(b.final_distance, abs=1e-6)
+    assert many.episode_results == one.episode_results
     r = ev.evaluate_policy(PNP, "scripted", episodes=2, seed=VIDEO_SEED, max_episode_steps=1, num_envs=2,
                            video=tmp_path / "v.mp4", video_size=VIDEO_SIZE)  # fmt: skip
     assert r.video is not None
