@@ -382,3 +382,37 @@ def test_teacher_transitions_in_the_replay_buffer_need_one_env(tmp_path: Path, c
     assert T.main(argv) == 2
     assert "needs --n-envs 1 (got 2)" in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+def test_compare_curves_plot_runs_still_going_under_their_env_only(tmp_path: Path) -> None:
+    """A run without policy.json is plotted under the env its checkpoint names; one whose env is unknown
+    (no checkpoint, no env_id file) is left out, and ``--only`` leaves out the runs it does not name."""
+    from train import compare
+
+    runs = tmp_path / "runs"
+    assert T.main(_args("sac", "GantryReach-v0", 250, runs / "reach_tiny")) == 0
+    going = runs / "going"
+    (going / "checkpoints").mkdir(parents=True)
+    (going / "curve.json").write_text(json.dumps([{"env_steps": 0, "success_rate": 0.0}]))
+    (going / "checkpoints" / "state.json").write_text(json.dumps({"env_id": "GantryReach-v0"}))
+    lost = runs / "lost"
+    lost.mkdir()
+    (lost / "curve.json").write_text(json.dumps([{"env_steps": 0, "success_rate": 0.0}]))
+    assert compare._guess_env(going) == "GantryReach-v0" and compare._guess_env(lost) is None
+    state = json.loads((runs / "reach_tiny" / "checkpoints" / "state.json").read_text())
+    assert state["env_id"] == "GantryReach-v0"  # train.train writes it
+    seen: list[list[str]] = []
+    curves = compare.curves
+
+    def spy(items: list, path: Path, extra_dirs: list | None = None) -> None:
+        seen.append(sorted(d.name for d in extra_dirs or []))
+        curves(items, path, extra_dirs)
+
+    from unittest import mock
+
+    with mock.patch.object(compare, "curves", spy):
+        out = tmp_path / "cmp"
+        argv = ["--runs", str(runs), "--episodes", "1", "--out", str(out), "--results", str(out / "t.json")]
+        assert compare.main(argv) == 0
+        assert compare.main([*argv, "--only", "reach_tiny"]) == 0
+    assert seen == [["going", "lost", "reach_tiny"], ["reach_tiny"]]

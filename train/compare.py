@@ -187,9 +187,9 @@ def curves(runs: list[tuple[Path, dict[str, Any]]], path: Path, extra_dirs: list
     import matplotlib.pyplot as plt
 
     items = [(d, m) for d, m in runs]
-    for d in extra_dirs or []:  # runs still going (curve.json, no policy.json yet)
-        if (d / "curve.json").exists() and all(d != x for x, _ in items):
-            items.append((d, {"env_id": _guess_env(d)}))
+    for d in extra_dirs or []:  # runs still going (curve.json, no policy.json yet), where their env is known
+        if (d / "curve.json").exists() and all(d != x for x, _ in items) and (env := _guess_env(d)) is not None:
+            items.append((d, {"env_id": env}))
     envs = sorted({m.get("env_id", "?") for _, m in items})
     if not envs:
         return
@@ -236,10 +236,15 @@ def _panels(plt: Any, n: int, size: tuple[float, float]) -> tuple[Any, list[Any]
     return fig, axes[:n]
 
 
-def _guess_env(d: Path) -> str:
+def _guess_env(d: Path) -> str | None:
+    """The env id of a run without policy.json: its ``env_id`` file, else its checkpoint's state (None: unknown)."""
     if (d / "env_id").exists():
         return (d / "env_id").read_text().strip()
-    return "GantryPickAndPlace-v0" if "pnp" in d.name else "GantryReach-v0" if "reach" in d.name else "?"
+    state = d / "checkpoints" / "state.json"
+    if state.exists():
+        env = json.loads(state.read_text()).get("env_id")
+        return env if isinstance(env, str) else None
+    return None
 
 
 def _save_fig(fig: Any, path: Path) -> None:
@@ -298,7 +303,8 @@ def main(argv: list[str] | None = None) -> int:
     write_atomic(out / "comparison.md", md)
     write_json_atomic(out / "comparison.json", rows)
     bar_chart(rows, out / "success.png")
-    curves(runs, out / "curves.png", extra_dirs=[x for x in runs_dir.iterdir() if x.is_dir()])
+    extra = [x for x in runs_dir.iterdir() if x.is_dir() and (not args.only or x.name in args.only)]
+    curves(runs, out / "curves.png", extra_dirs=extra)
     results = {"episodes": args.episodes, "seeds": [args.seed, args.seed + args.episodes - 1], "rows": rows}
     write_json_atomic(args.results, results)
     print(md)

@@ -363,6 +363,7 @@ class Run:
                 model.save_replay_buffer(tmp)
         self.state.update(
             {
+                "env_id": self.args.env,  # what train.compare plots a run still going under
                 "model": name,
                 "replay_buffer": rb_name,
                 "phase": phase,
