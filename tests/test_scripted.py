@@ -75,6 +75,24 @@ def test_make_scripted_policy_picks_the_task_and_control_type(env_id: str) -> No
         env.close()
 
 
+def test_gates_are_checked_and_set() -> None:
+    """``make_scripted_policy(env, **gates)``: the policy's own gates over its defaults; an unknown name
+    or a bad value raises naming the valid gates, and a policy without gates takes none."""
+    env = gym.make("GantryPickAndPlace-v1")
+    default = make_scripted_policy(env)
+    assert default.gate == dict(ScriptedPickAndPlace.gates) and set(default.gate) == {
+        "xy_align", "yaw_align", "place_tolerance"}  # fmt: skip
+    wide = make_scripted_policy(env, yaw_align=0.2)
+    assert wide.gate == {**default.gate, "yaw_align": 0.2}
+    with pytest.raises(ValueError, match=r"unknown gate\(s\) \['yaw'\].*valid: \['place_tolerance', 'xy_align'"):
+        make_scripted_policy(env, yaw=0.2)
+    for bad in (0.0, -0.1, float("nan"), True, "0.1"):
+        with pytest.raises(ValueError, match="must be a positive number"):
+            make_scripted_policy(env, xy_align=bad)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="valid: none"):
+        make_scripted_policy(gym.make("GantryReach-v1"), yaw_align=0.2)
+
+
 @pytest.mark.parametrize("control_type", control_types(1))
 def test_v1_grasps_at_the_box_yaw(control_type: str) -> None:
     """v1: the gripper turns to the box (the nearest of its four quarter turns) before it closes."""

@@ -205,15 +205,16 @@ def test_dense_terms_are_staged_on_the_box_to_move() -> None:
 
 
 # --- scripted expert ---------------------------------------------------------------------------
-def run_expert(env: gym.Env, seed: int) -> tuple[bool, int | None, int]:
-    """One episode of the scripted expert: (success at the end, first successful step, contacts).
+def run_expert(env: gym.Env, seed: int, **gates: float) -> tuple[bool, int | None, int]:
+    """One episode of the scripted expert (with its default ``gates`` or those given): (success at the
+    end, first successful step, contacts).
 
     ``contacts``: (control step, contact) pairs in which an arm or gripper geom touches a box other
     than the one the expert holds or goes for (read at the end of every 40 ms step).
     """
     u = env.unwrapped
     m, d, n = u.model, u.data, u.task.n
-    policy = make_scripted_policy(env)
+    policy = make_scripted_policy(env, **gates)
     box_of = np.full(m.ngeom, -1)
     for k in range(n):
         box_of[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, stack.box_name(k))] = k
@@ -234,6 +235,28 @@ def run_expert(env: gym.Env, seed: int) -> tuple[bool, int | None, int]:
             hit = robot[a_] & (box_of[b_] >= 0) & (box_of[b_] != (-2 if intended is None else intended))
             contacts += int(hit.sum())
     return bool(info["is_success"]), first, contacts
+
+
+def test_the_dagger_teachers_wider_gates_still_stack() -> None:
+    """``train/hyperparams/sac.yml`` widens the expert's gates for its DAgger teacher (a student's
+    small errors must not flip its decisions): that teacher still stacks, touches no other box, and
+    its gates do change what it does."""
+    from train.train import load_hyperparams
+
+    gates = load_hyperparams("sac", "GantryStack-v1")["teacher"]["gates"]
+    env = gym.make("GantryStack-v1")
+    expert, teacher = make_scripted_policy(env), make_scripted_policy(env, **gates)
+    assert all(teacher.gate[k] > expert.gate[k] for k in gates)
+    for seed in range(2):
+        success, first, contacts = run_expert(env, seed, **gates)
+        assert success and first is not None and contacts == 0, f"seed {seed}: {success}, {first}, {contacts}"
+    obs, _ = env.reset(seed=0)
+    differ = 0
+    for _ in range(first):
+        a = teacher(obs)
+        differ += int(not np.array_equal(a, expert(obs)))
+        obs, *_ = env.step(a)
+    assert differ > 0
 
 
 @pytest.mark.parametrize("control_type", control_types(1))

@@ -195,6 +195,8 @@ def test_no_finetune_stops_after_teacher(tmp_path: Path) -> None:
         (["--algo", "sac", "--env", "GantryReach-v0", "--teacher", "oracle"], "unknown --teacher"),
         (["--algo", "ppo", "--env", "GantryReachDense-v0", "--n-envs", "0"], "--n-envs must be a positive"),
         (["--algo", "ppo", "--env", "GantryReachDense-v0", "--env-threads", "0"], "--env-threads must be a positive"),
+        (["--algo", "sac", "--env", "GantryStack-v1", "--teacher-opt", "gates={yaw: 0.1}"], "unknown gate(s) ['yaw']"),
+        (["--algo", "sac", "--env", "GantryStack-v1", "--teacher-opt", "gates=0.1"], "gates must be a mapping"),
     ],
 )
 def test_bad_input_one_line_error(tmp_path: Path, extra: list[str], message: str) -> None:

@@ -17,6 +17,7 @@ Every env step taken here counts against the training budget (``Transitions.n_st
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -97,6 +98,7 @@ def rollout(
     rng: np.random.Generator | None = None,
     seed: int | None = None,
     keep_infos: bool = False,
+    gates: Mapping[str, float] | None = None,
 ) -> Transitions:
     """Run ``n_episodes`` (at most ``max_steps`` env steps in all) and label every state with the teacher.
 
@@ -108,10 +110,11 @@ def rollout(
     ``hold_steps`` steps after its first success (the budget counts every step: time spent holding a
     finished task teaches little), or when the budget is spent. Transitions are kept in step order,
     the worlds of one step in world order. ``keep_infos``: keep each step's info (``Transitions.infos``).
+    ``gates``: the teacher's gates (``make_scripted_policy``'s; None: the expert's).
     """
     rng = rng or np.random.default_rng(seed)
     n = venv.num_envs
-    teachers = [make_scripted_policy(w) for w in venv.envs]
+    teachers = [make_scripted_policy(w, **(gates or {})) for w in venv.envs]
     limit = int(venv.max_episode_steps)
     buf: dict[str, list] = {k: [] for k in ("obs", "next_obs", "act", "lab", "rew", "end", "info")}
     successes: list[float] = []

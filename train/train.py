@@ -70,6 +70,7 @@ TEACHER_DEFAULTS: dict[str, Any] = {
     "final_updates": 0,  # BC updates on the whole aggregated data set at the end (no env steps)
     "final_batch_size": 1024,
     "finetune_log_std": -1.5,  # exploration noise of the cloned actor if RL continues
+    "gates": {},  # the scripted teacher's gates widened for learning (name -> value; default: the expert's)
 }
 #: evaluation seeds: periodic (validation) evaluation; the final held-out test set is 10_000..10_199
 VALIDATION_SEED0 = 20_000
@@ -121,6 +122,22 @@ def load_hyperparams(
     if algo == "ppo" and "replay_buffer_class" in hp:
         raise TrainError("ppo takes no replay buffer")
     return hp
+
+
+def teacher_gates(env_id: str, gates: Any) -> dict[str, float]:
+    """The teacher's ``gates`` option checked against the scripted policy of ``env_id`` (a TrainError
+    names the valid gates)."""
+    from gantry_env.envs.tasks import task_class
+    from gantry_env.policies.scripted import check_gates
+    from gantry_env.registration import ENV_SPECS
+
+    if not isinstance(gates, Mapping):
+        raise TrainError(f"teacher option gates must be a mapping of gate name to value; got {gates!r}")
+    policy = task_class(ENV_SPECS[env_id][0]["task"]).scripted_policy
+    try:
+        return check_gates(policy, gates)
+    except GantryError as e:
+        raise TrainError(f"teacher option gates: {e}") from None
 
 
 # --- evaluation ---------------------------------------------------------------------------------
@@ -234,6 +251,7 @@ class Run:
             if k not in TEACHER_DEFAULTS:
                 raise TrainError(f"unknown --teacher-opt {k!r}; valid: {sorted(TEACHER_DEFAULTS)}")
             self.teacher_cfg[k] = yaml.safe_load(v)
+        self.teacher_cfg["gates"] = teacher_gates(args.env, self.teacher_cfg["gates"])
         self.policy_name = self.hp.pop("policy", "MultiInputPolicy")
         hp_n_envs = int(self.hp.pop("n_envs", 1))
         self.n_envs = hp_n_envs if args.n_envs is None else args.n_envs
@@ -408,6 +426,7 @@ class Run:
                 env,
                 cfg["demo_episodes"],
                 hold_steps=cfg["hold_steps"],
+                gates=cfg["gates"],
                 max_steps=budget,
                 seed=self.args.seed + 1_000_000,
                 keep_infos=keep,
@@ -440,6 +459,7 @@ class Run:
                     student=model,
                     beta=beta,
                     hold_steps=cfg["hold_steps"],
+                    gates=cfg["gates"],
                     max_steps=left,
                     rng=rng,
                     seed=self.args.seed + 2_000_000 + 10_000 * it,

@@ -14,6 +14,8 @@ policy (its ``plan``) and names it as the task's ``scripted_policy``.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import numpy as np
@@ -48,7 +50,16 @@ class ScriptedPolicy:
     #: the observation layout of the task the policy is written for (v0; the env passes its own)
     obs: ClassVar[ObsLayout] = ROBOT_OBS
 
-    def __init__(self, control_type: str = "ee", obs: ObsLayout | None = None, version: int = 0) -> None:
+    #: the policy's gates (name -> default): the tolerances at which it decides to descend, grasp or
+    #: release. The defaults are the expert's; a teacher for learning may widen them
+    #: (``make_scripted_policy(env, yaw_align=0.15)``), so that a student's small errors do not flip
+    #: its decisions. Read as ``self.gate[name]``.
+    gates: ClassVar[Mapping[str, float]] = {}
+
+    def __init__(
+        self, control_type: str = "ee", obs: ObsLayout | None = None, version: int = 0, **gates: float
+    ) -> None:
+        self.gate: dict[str, float] = check_gates(type(self), gates)
         self.version = check_version(version)
         self.control_type = check_control_type(control_type, self.version)
         if obs is not None:
@@ -113,14 +124,29 @@ class ScriptedPolicy:
         return down_at_yaw(self.plan_yaw(obs))
 
 
-def make_scripted_policy(env: Any) -> ScriptedPolicy:
-    """The scripted policy of ``env``'s task (a gantry env, wrapped or not), in its control type."""
+def check_gates(cls: type[ScriptedPolicy], gates: Mapping[str, Any]) -> dict[str, float]:
+    """The gates of policy class ``cls``: its defaults with ``gates`` over them, each a positive number;
+    an unknown name or a bad value raises GantryValueError naming the valid gates."""
+    unknown = sorted(set(gates) - set(cls.gates))
+    if unknown:
+        raise GantryValueError(f"unknown gate(s) {unknown} of {cls.__name__}; valid: {sorted(cls.gates) or 'none'}")
+    out = dict(cls.gates)
+    for name, value in gates.items():
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
+            raise GantryValueError(f"gate {name!r} of {cls.__name__} must be a positive number; got {value!r}")
+        out[name] = float(value)
+    return out
+
+
+def make_scripted_policy(env: Any, **gates: float) -> ScriptedPolicy:
+    """The scripted policy of ``env``'s task (a gantry env, wrapped or not), in its control type, with
+    its default gates or those given (see :attr:`ScriptedPolicy.gates`)."""
     u = env.unwrapped
     task = getattr(u, "task", None)
     cls = getattr(type(task), "scripted_policy", None)
     if cls is None:
         raise GantryValueError(f"no scripted policy for task {type(task).__name__!r}")
-    return cls(u.control_type, obs=u.obs_layout, version=u.version)
+    return cls(u.control_type, obs=u.obs_layout, version=u.version, **gates)
 
 
-__all__ = ["ScriptedPolicy", "make_scripted_policy"]
+__all__ = ["ScriptedPolicy", "check_gates", "make_scripted_policy"]

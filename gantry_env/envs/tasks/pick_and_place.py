@@ -156,8 +156,10 @@ class ScriptedPickAndPlace(ScriptedPolicy):
     """
 
     obs = PICK_AND_PLACE_OBS
+    gates = {"xy_align": XY_ALIGN, "yaw_align": YAW_ALIGN, "place_tolerance": PLACE_TOLERANCE}
 
     def plan(self, obs: dict[str, FloatArray]) -> tuple[FloatArray, float]:
+        xy_align = self.gate["xy_align"]
         o = obs["observation"]
         L = self.obs
         goal = np.asarray(obs["desired_goal"], dtype=np.float64)
@@ -168,7 +170,7 @@ class ScriptedPickAndPlace(ScriptedPolicy):
         floor_goal = goal[2] < H + 0.01
         to_goal = goal - b
         if grasp_from_obs(L, o):
-            if floor_goal and np.linalg.norm(to_goal) < PLACE_TOLERANCE:
+            if floor_goal and np.linalg.norm(to_goal) < self.gate["place_tolerance"]:
                 return p.copy(), 1.0  # placed: release where it stands
             d_xy = float(np.linalg.norm(to_goal[:2]))
             if d_xy > NEAR_GOAL:  # travel at the carry height (lift first if low)
@@ -176,7 +178,7 @@ class ScriptedPickAndPlace(ScriptedPolicy):
                     target_b = np.array([b[0], b[1], CARRY_HEIGHT])
                 else:
                     target_b = np.array([goal[0], goal[1], max(CARRY_HEIGHT, goal[2])])
-            elif d_xy > XY_ALIGN:  # near: line up over the goal without going lower
+            elif d_xy > xy_align:  # near: line up over the goal without going lower
                 target_b = np.array([goal[0], goal[1], max(b[2], goal[2])])
             else:
                 target_b = goal
@@ -186,7 +188,7 @@ class ScriptedPickAndPlace(ScriptedPolicy):
         if opening < 2 * H - 0.005:  # closed on nothing: open and go back up
             return np.array([p[0], p[1], b[2] + APPROACH_HEIGHT]), 1.0
         aligned = self._yaw_aligned(obs)
-        if np.linalg.norm(rel[:2]) > XY_ALIGN or not aligned:
+        if np.linalg.norm(rel[:2]) > xy_align or not aligned:
             near = np.linalg.norm(rel[:2]) <= 0.03 and aligned
             z = max(p[2], b[2] + 0.03) if near else b[2] + APPROACH_HEIGHT
             return np.array([b[0], b[1], z]), 1.0
@@ -210,7 +212,7 @@ class ScriptedPickAndPlace(ScriptedPolicy):
         if self.version == 0:
             return True  # v0: boxes lie at yaw 0 and the gripper keeps its home yaw
         now = gripper_yaw(tcp_rotation(self.obs, obs["observation"]))
-        return abs(wrap_angle(self.plan_yaw(obs) - now)) < YAW_ALIGN
+        return abs(wrap_angle(self.plan_yaw(obs) - now)) < self.gate["yaw_align"]
 
 
 # --- the task ------------------------------------------------------------------------------------

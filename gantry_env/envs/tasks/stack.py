@@ -21,6 +21,7 @@ from gantry_env.envs.tasks.pick_and_place import (
     FLOOR_HIGH,
     FLOOR_LOW,
     OBJECT_INITIAL_POS,
+    ScriptedPickAndPlace,
     add_box,
     box_yaw,
     is_grasped,
@@ -95,11 +96,8 @@ APPROACH_HEIGHT = 0.09  # [m] tcp height above a box before descending onto it
 CARRY_HEIGHT = 0.10  # [m] lowest box-centre height while carrying (clears the boxes on the floor)
 CARRY_CLEARANCE = 0.05  # [m] carried box centre at least this far above its place in the stack
 TRAVEL_CLEARANCE = 0.06  # [m] open gripper's tcp at least this far above the highest box top while travelling
-XY_ALIGN = 0.006  # [m] horizontal alignment before descending / lowering
 NEAR = 0.03  # [m] horizontal distance under which the gripper lines up without going higher
-PLACE_TOLERANCE = 0.008  # [m] box-to-place distance at which a carried box is released
 DONE_TOLERANCE = 0.022  # [m] a released box this close to its place in the stack counts as stacked
-YAW_ALIGN = 0.03  # [rad] gripper-to-box yaw error under which the gripper descends / lowers
 
 
 def _quarter(angle: float) -> float:
@@ -113,6 +111,9 @@ class ScriptedStack(ScriptedPolicy):
     release, rise, and go for the next; stateless (every decision is a function of the observation)."""
 
     obs = ROBOT_OBS_V1 + stack_fields(2)
+    #: pick-and-place's gates (the same defaults): place_tolerance is the box-to-place distance at which
+    #: a carried box is released, yaw_align also the yaw error under which a carried box is lowered
+    gates = ScriptedPickAndPlace.gates
 
     def _state(self, obs: dict[str, FloatArray]) -> dict[str, Any]:
         o = obs["observation"]
@@ -146,7 +147,7 @@ class ScriptedStack(ScriptedPolicy):
             rel = b - p
             goal = self._place(s, k)
             to_goal = goal - b
-            if np.linalg.norm(to_goal) < PLACE_TOLERANCE:
+            if np.linalg.norm(to_goal) < self.gate["place_tolerance"]:
                 return p.copy(), 1.0  # placed: release where it stands
             carry_z = max(CARRY_HEIGHT, goal[2] + CARRY_CLEARANCE)
             d_xy = float(np.linalg.norm(to_goal[:2]))
@@ -155,7 +156,7 @@ class ScriptedStack(ScriptedPolicy):
                     target_b = np.array([b[0], b[1], carry_z])
                 else:
                     target_b = np.array([goal[0], goal[1], carry_z])
-            elif d_xy > XY_ALIGN or not self._yaw_aligned(obs):
+            elif d_xy > self.gate["xy_align"] or not self._yaw_aligned(obs):
                 target_b = np.array([goal[0], goal[1], max(b[2], goal[2] + 0.02)])
             else:
                 target_b = goal
@@ -171,7 +172,7 @@ class ScriptedStack(ScriptedPolicy):
             return np.array([p[0], p[1], max(p[2], b[2] + APPROACH_HEIGHT)]), 1.0
         d_xy = float(np.linalg.norm(rel[:2]))
         aligned = self._yaw_aligned(obs)
-        if d_xy > XY_ALIGN or not aligned:
+        if d_xy > self.gate["xy_align"] or not aligned:
             if d_xy <= NEAR and aligned:
                 return np.array([b[0], b[1], max(p[2], b[2] + 0.03)]), 1.0
             z = max(travel_z, b[2] + APPROACH_HEIGHT)
@@ -200,7 +201,7 @@ class ScriptedStack(ScriptedPolicy):
 
     def _yaw_aligned(self, obs: dict[str, FloatArray]) -> bool:
         now = gripper_yaw(tcp_rotation(self.obs, obs["observation"]))
-        return abs(wrap_angle(self.plan_yaw(obs) - now)) < YAW_ALIGN
+        return abs(wrap_angle(self.plan_yaw(obs) - now)) < self.gate["yaw_align"]
 
 
 # --- the task ------------------------------------------------------------------------------------
