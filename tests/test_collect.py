@@ -135,6 +135,26 @@ def test_hold_steps_and_v1_info_keys(tmp_path: Path) -> None:
         assert ep.infos["physics_unstable"].dtype == bool
     assert ds.recover_environment().unwrapped.control_type == "ee_pose"
     assert data.actions.shape[1] == 7  # ee_pose: (7,)
+    assert data.infos is None  # kept only when asked
+    kept, _ = C.load_transitions(r["id"], data_dir=tmp_path, keep_infos=True)
+    assert kept.infos is not None and len(kept.infos) == kept.n_steps == data.n_steps
+    # transition t's info is the one step() returned with its next observation
+    d = np.linalg.norm(kept.next_obs["achieved_goal"] - kept.next_obs["desired_goal"], axis=-1)
+    np.testing.assert_allclose([i["distance"] for i in kept.infos], d, atol=1e-12)
+    assert [bool(i["physics_unstable"]) for i in kept.infos] == [False] * kept.n_steps
+
+
+def test_rl_after_bc_from_a_dataset_relabels_with_its_infos(tmp_path: Path) -> None:
+    """The rack's reward reads the step's info: after BC from a dataset, its transitions enter the HER
+    buffer with their recorded infos (with empty ones the relabelled reward raises) and SAC+HER trains."""
+    r = C.collect("GantryRackRetrieve-v1", "gantry/rack-v0", 1, hold_steps=1, data_dir=tmp_path)
+    out = tmp_path / "run"
+    argv = ["--algo", "sac", "--env", "GantryRackRetrieve-v1", "--timesteps", "300", "--out", str(out), "--teacher",
+            f"dataset:{r['id']}", "--data-dir", str(tmp_path), "--hp", "n_envs=1", "--hp", "learning_starts=100",
+            "--hp", "batch_size=32", "--hp", "buffer_size=2000", *TINY_TRAIN]  # fmt: skip
+    assert T.main(argv) == 0
+    meta = json.loads((out / "policy.json").read_text())
+    assert meta["env_steps_used"] == 300 and meta["dataset"]["steps"] == r["steps"]
 
 
 def test_collect_with_a_model_zip(tmp_path: Path) -> None:

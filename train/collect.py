@@ -32,7 +32,7 @@ import math
 import os
 import sys
 import warnings
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -133,17 +133,24 @@ def check_dataset(
     return {"id": dataset_id, "episodes": int(ds.total_episodes), "steps": int(ds.total_steps)}
 
 
-def load_transitions(dataset_id: str, data_dir: str | os.PathLike[str] | None = None) -> tuple[Any, dict[str, Any]]:
+def load_transitions(
+    dataset_id: str, data_dir: str | os.PathLike[str] | None = None, keep_infos: bool = False
+) -> tuple[Any, dict[str, Any]]:
     """Every step of a dataset as :class:`train.teacher.Transitions` (the dataset's actions as the labels).
 
     Returns (transitions, {"id", "episodes", "steps"}). An episode's last step is its end; its
-    success is the last step's ``info["is_success"]`` where infos were recorded.
+    success is the last step's ``info["is_success"]`` where infos were recorded. ``keep_infos``: each
+    step's info as ``Transitions.infos`` (the info that ``step`` returned with the transition's next
+    observation: a reward that reads the info, relabelled by HER, needs it); a dataset without infos
+    then raises GantryValueError.
     """
+    from gantry_env.errors import GantryValueError
     from train.teacher import OBS_KEYS, Transitions
 
     ds = open_dataset(dataset_id, data_dir)
     cols: dict[str, list[Any]] = {k: [] for k in ("obs", "next", "act", "rew", "end")}
     successes: list[float] = []
+    step_infos: list[dict[str, Any]] = []
     for ep in ds.iterate_episodes():
         n = len(ep.actions)  # T steps: T + 1 observations
         cols["obs"].append({k: ep.observations[k][:-1] for k in OBS_KEYS})  # (T, d)
@@ -156,6 +163,14 @@ def load_transitions(dataset_id: str, data_dir: str | os.PathLike[str] | None = 
         infos = ep.infos or {}
         if "is_success" in infos:
             successes.append(float(infos["is_success"][-1]))
+        if keep_infos:
+            if not infos:
+                raise GantryValueError(
+                    f"dataset {dataset_id!r} recorded no infos, and this task's reward reads them: collect it "
+                    "again with train.collect (it records every info key)"
+                )
+            # (T + 1,) per key: the reset's info, then each step's; transition t's is entry t + 1
+            step_infos.extend(_info_at(infos, t + 1) for t in range(n))
     cat = np.concatenate
     actions = cat(cols["act"])
     data = Transitions(
@@ -166,11 +181,17 @@ def load_transitions(dataset_id: str, data_dir: str | os.PathLike[str] | None = 
         rewards=cat(cols["rew"]),
         ends=cat(cols["end"]),
         successes=successes,
+        infos=step_infos if keep_infos else None,
     )
     return data, {"id": dataset_id, "episodes": int(ds.total_episodes), "steps": int(ds.total_steps)}
 
 
 # --- collecting -----------------------------------------------------------------------------------
+def _info_at(infos: Mapping[str, Any], i: int) -> dict[str, Any]:
+    """Entry ``i`` of an episode's recorded infos (arrays over its steps, nested as the env's dicts)."""
+    return {k: _info_at(v, i) if isinstance(v, Mapping) else v[i] for k, v in infos.items()}
+
+
 def _info_defaults(env_id: str, control_type: str, env_kwargs: dict[str, Any]) -> dict[str, Any]:
     """Every info key a step reports, with the value recorded at a reset that lacks it (NaN; False for flags)."""
     from gantry_env.evaluation import make_env

@@ -517,7 +517,9 @@ class Run:
 
         assert self.dataset_id is not None
         cfg = self.teacher_cfg
-        data, self.dataset_info = load_transitions(self.dataset_id, data_dir=self.args.data_dir)
+        data, self.dataset_info = load_transitions(
+            self.dataset_id, data_dir=self.args.data_dir, keep_infos=self.fills_replay_buffer
+        )
         print(
             f"[teacher] dataset {self.dataset_id}: {self.dataset_info['episodes']} episodes, {data.n_steps} steps",
             flush=True,
