@@ -316,13 +316,11 @@ class Run:
             kwargs["replay_buffer_class"] = HerReplayBuffer
         pk = kwargs.get("policy_kwargs") or {}
         if isinstance(pk.get("features_extractor_class"), str):  # a name of train.features.EXTRACTORS
-            import gymnasium as gym
-
             from train.features import EXTRACTORS, extractor_kwargs
 
             name = pk["features_extractor_class"]
             try:
-                layout = gym.make(self.args.env, **self.env_kwargs).unwrapped.obs_layout
+                layout = env.get_attr("obs_layout", [0])[0]  # the training env's own worlds (VecMonitor forwards)
                 fkw = extractor_kwargs(name, layout) | dict(pk.get("features_extractor_kwargs") or {})
             except ValueError as e:
                 raise TrainError(f"{self.args.env}: {e}") from e
