@@ -86,8 +86,8 @@ def test_gates_are_checked_and_set() -> None:
     assert wide.gate == {**default.gate, "yaw_align": 0.2}
     with pytest.raises(ValueError, match=r"unknown gate\(s\) \['yaw'\].*valid: \['place_tolerance', 'xy_align'"):
         make_scripted_policy(env, yaw=0.2)
-    for bad in (0.0, -0.1, float("nan"), True, "0.1"):
-        with pytest.raises(ValueError, match="must be a positive number"):
+    for bad in (-0.1, float("nan"), float("inf"), True, "0.1"):
+        with pytest.raises(ValueError, match="must be a non-negative number"):
             make_scripted_policy(env, xy_align=bad)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="valid: none"):
         make_scripted_policy(gym.make("GantryReach-v1"), yaw_align=0.2)

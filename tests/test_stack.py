@@ -259,6 +259,33 @@ def test_the_dagger_teachers_wider_gates_still_stack() -> None:
     assert differ > 0
 
 
+def test_the_funnel_gate_makes_the_descent_continuous() -> None:
+    """Over box 0, shifted sideways step by step: the expert's height command jumps where the shift
+    crosses its alignment gate; with the funnel it changes by little from one shift to the next."""
+    env = gym.make("GantryStack-v1")
+    expert, funnel = make_scripted_policy(env), make_scripted_policy(env, funnel=0.04)
+    obs, _ = env.reset(seed=0)
+    for _ in range(200):  # the expert until it is about to descend onto box 0 (lined up over it)
+        s = expert._state(obs)
+        if s["held"] is None and expert(obs)[2] < -0.5:
+            break
+        obs, *_ = env.step(expert(obs))
+    else:
+        pytest.fail("the expert never descended onto box 0")
+    L = env.unwrapped.obs_layout
+    z = {"expert": [], "funnel": []}
+    for dx in np.linspace(0.0, 0.06, 61):  # [m] box 0 moved along x in the observation
+        o = obs["observation"].copy()
+        o[L["object_pos"].start] += dx
+        o[L["object_rel_tcp"].start] += dx
+        shifted = {**obs, "observation": o}
+        z["expert"].append(expert(shifted)[2])
+        z["funnel"].append(funnel(shifted)[2])
+    assert np.abs(np.diff(z["expert"])).max() > 0.5  # a switch
+    assert np.abs(np.diff(z["funnel"])).max() < 0.25  # 1 mm of shift moves the command by under 1 cm
+    assert z["funnel"][0] < -0.5 and z["funnel"][-1] > -0.1  # down when lined up, holding its height far off
+
+
 @pytest.mark.parametrize("control_type", control_types(1))
 def test_expert_stacks_two_boxes(control_type: str) -> None:
     env = gym.make("GantryStack-v1", control_type=control_type)

@@ -125,15 +125,15 @@ class ScriptedPolicy:
 
 
 def check_gates(cls: type[ScriptedPolicy], gates: Mapping[str, Any]) -> dict[str, float]:
-    """The gates of policy class ``cls``: its defaults with ``gates`` over them, each a positive number;
+    """The gates of policy class ``cls``: its defaults with ``gates`` over them, each a non-negative number;
     an unknown name or a bad value raises GantryValueError naming the valid gates."""
     unknown = sorted(set(gates) - set(cls.gates))
     if unknown:
         raise GantryValueError(f"unknown gate(s) {unknown} of {cls.__name__}; valid: {sorted(cls.gates) or 'none'}")
     out = dict(cls.gates)
     for name, value in gates.items():
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
-            raise GantryValueError(f"gate {name!r} of {cls.__name__} must be a positive number; got {value!r}")
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
+            raise GantryValueError(f"gate {name!r} of {cls.__name__} must be a non-negative number; got {value!r}")
         out[name] = float(value)
     return out
 

@@ -97,6 +97,7 @@ CARRY_HEIGHT = 0.10  # [m] lowest box-centre height while carrying (clears the b
 CARRY_CLEARANCE = 0.05  # [m] carried box centre at least this far above its place in the stack
 TRAVEL_CLEARANCE = 0.06  # [m] open gripper's tcp at least this far above the highest box top while travelling
 NEAR = 0.03  # [m] horizontal distance under which the gripper lines up without going higher
+FUNNEL_YAW = 0.1  # [m/rad] a yaw error counts as this much horizontal misalignment in the funnel (gate)
 DONE_TOLERANCE = 0.022  # [m] a released box this close to its place in the stack counts as stacked
 
 
@@ -112,8 +113,12 @@ class ScriptedStack(ScriptedPolicy):
 
     obs = ROBOT_OBS_V1 + stack_fields(2)
     #: pick-and-place's gates (the same defaults): place_tolerance is the box-to-place distance at which
-    #: a carried box is released, yaw_align also the yaw error under which a carried box is lowered
-    gates = ScriptedPickAndPlace.gates
+    #: a carried box is released, yaw_align also the yaw error under which a carried box is lowered; and
+    #: ``funnel`` [m] (0: off, the expert): instead of switching between holding its height and descending
+    #: at the alignment gates, the gripper (or the carried box) descends in proportion as it lines up,
+    #: all the way once within the gates, reaching the full approach height at ``funnel`` beyond them
+    #: (a continuous law a student can follow; the decisions to grasp and release stay at the gates)
+    gates = {**ScriptedPickAndPlace.gates, "funnel": 0.0}
 
     def _state(self, obs: dict[str, FloatArray]) -> dict[str, Any]:
         o = obs["observation"]
@@ -156,6 +161,8 @@ class ScriptedStack(ScriptedPolicy):
                     target_b = np.array([b[0], b[1], carry_z])
                 else:
                     target_b = np.array([goal[0], goal[1], carry_z])
+            elif self.gate["funnel"] > 0.0:  # lower as the box lines up: 2 cm above its place at most
+                target_b = np.array([goal[0], goal[1], goal[2] + 0.02 * self._funnel(d_xy, obs)])
             elif d_xy > self.gate["xy_align"] or not self._yaw_aligned(obs):
                 target_b = np.array([goal[0], goal[1], max(b[2], goal[2] + 0.02)])
             else:
@@ -171,6 +178,13 @@ class ScriptedStack(ScriptedPolicy):
         if opening < 2 * H - 0.005:  # closed on nothing: open and go back up
             return np.array([p[0], p[1], max(p[2], b[2] + APPROACH_HEIGHT)]), 1.0
         d_xy = float(np.linalg.norm(rel[:2]))
+        if self.gate["funnel"] > 0.0:
+            z = max(travel_z, b[2] + APPROACH_HEIGHT)
+            if d_xy > NEAR + self.gate["funnel"] and p[2] < z - 0.02:  # rise straight up before moving sideways
+                return np.array([p[0], p[1], z]), 1.0
+            share = self._funnel(d_xy, obs)  # descend as the gripper lines up with the box
+            if share > 0.0:
+                return np.array([b[0], b[1], b[2] + share * (z - b[2])]), 1.0
         aligned = self._yaw_aligned(obs)
         if d_xy > self.gate["xy_align"] or not aligned:
             if d_xy <= NEAR and aligned:
@@ -199,9 +213,21 @@ class ScriptedStack(ScriptedPolicy):
         theta = s["yaws"][j]
         return now - _quarter(now - theta)
 
-    def _yaw_aligned(self, obs: dict[str, FloatArray]) -> bool:
+    def _yaw_error(self, obs: dict[str, FloatArray]) -> float:
+        """[rad] from the gripper's yaw to the planned one."""
         now = gripper_yaw(tcp_rotation(self.obs, obs["observation"]))
-        return abs(wrap_angle(self.plan_yaw(obs) - now)) < self.gate["yaw_align"]
+        return abs(wrap_angle(self.plan_yaw(obs) - now))
+
+    def _yaw_aligned(self, obs: dict[str, FloatArray]) -> bool:
+        return self._yaw_error(obs) < self.gate["yaw_align"]
+
+    def _funnel(self, d_xy: float, obs: dict[str, FloatArray]) -> float:
+        """With the ``funnel`` gate: the share (0..1) of the approach height to stay up at, growing with the
+        misalignment beyond the gates (horizontal [m] plus FUNNEL_YAW x yaw [rad]) over ``funnel`` [m];
+        0 once lined up within them (then the expert's descent and grasp)."""
+        g = self.gate
+        e = max(0.0, d_xy - g["xy_align"]) + FUNNEL_YAW * max(0.0, self._yaw_error(obs) - g["yaw_align"])
+        return min(1.0, e / g["funnel"])
 
 
 # --- the task ------------------------------------------------------------------------------------
