@@ -107,6 +107,19 @@ def steps_distribution(steps: Sequence[int], limit: int, n_episodes: int | None 
     }
 
 
+def _grasp_summary(grasps: list[int | None]) -> dict[str, Any] | None:
+    """Grasps per episode (None where the env reports no grasp): mean, share with none, histogram."""
+    g = [x for x in grasps if x is not None]
+    if not g:
+        return None
+    counts = np.bincount(np.minimum(g, 5), minlength=6)
+    return {
+        "mean": float(np.mean(g)),
+        "never": float(np.mean([x == 0 for x in g])),
+        "histogram": {(str(i) if i < 5 else "5+"): int(c) for i, c in enumerate(counts)},
+    }
+
+
 # --------------------------------------------------------------------------------------------------
 # results
 # --------------------------------------------------------------------------------------------------
@@ -124,6 +137,7 @@ class EpisodeResult:
     action_abs_mean: float  # mean |a| over steps and action dimensions (after clipping to [-1, 1])
     action_smoothness: float  # mean |a_t - a_{t-1}| over steps t >= 1 and dimensions
     episode_return: float  # sum of rewards
+    grasps: int | None = None  # times info["grasped"] turned true (None: the env reports no grasp)
 
 
 @dataclass
@@ -152,6 +166,9 @@ class EvalResult:
     video: str | None = None
     env_kwargs: dict[str, Any] = field(default_factory=dict)  # given to gym.make besides control_type
     episode_results: list[EpisodeResult] = field(default_factory=list)
+    #: grasps per episode where the env reports them: {"mean", "never" (share of episodes with none),
+    #: "histogram" {"0", "1", "2", ..., "5+"}: episodes}; a policy that drops and picks up again grasps more
+    grasps: dict[str, Any] | None = None
 
     @classmethod
     def from_episodes(
@@ -198,6 +215,7 @@ class EvalResult:
             video=video,
             env_kwargs=dict(env_kwargs or {}),
             episode_results=list(episodes),
+            grasps=_grasp_summary([e.grasps for e in episodes]),
         )
 
     def to_dict(self, per_episode: bool = True) -> dict[str, Any]:
@@ -238,6 +256,9 @@ class EvalResult:
             f"| mean return | {self.return_mean:.2f} |",
             f"| wall time [s] | {self.wall_time_s:.1f} ({self.steps_per_s:.0f} steps/s) |",
         ]
+        g = self.grasps
+        if g:
+            lines.append(f"| grasps per episode: mean / share with none | {g['mean']:.2f} / {g['never']:.3f} |")
         dist = self.steps_to_success_distribution
         pct = dist["percentiles"]
         edges = dist["histogram"]["edges"]
@@ -455,6 +476,8 @@ class _Episode:
         self.steps = 0
         self.success = False
         self.distance = float("nan")
+        self.grasps: int | None = None  # onsets of info["grasped"] (None until an info reports it)
+        self.grasped = False
 
     def step(self, a: np.ndarray, p: np.ndarray, reward: float, info: Mapping[str, Any]) -> None:
         """After one env step: its action ``a``, the new tcp position ``p`` (3,), reward and info."""
@@ -471,6 +494,10 @@ class _Episode:
         self.distance = float(info.get("distance", float("nan")))
         if self.success and self.first is None:
             self.first = self.steps
+        if "grasped" in info:
+            g = bool(info["grasped"])
+            self.grasps = (self.grasps or 0) + int(g and not self.grasped)
+            self.grasped = g
 
     def result(self) -> EpisodeResult:
         steps = self.steps
@@ -485,6 +512,7 @@ class _Episode:
             action_abs_mean=self.abs_sum / steps,
             action_smoothness=self.smooth_sum / (steps - 1) if steps > 1 else 0.0,
             episode_return=self.ret,
+            grasps=self.grasps,
         )
 
 

@@ -59,6 +59,7 @@ RESULT_KEYS = {
     "video",
     "env_kwargs",
     "episode_results",
+    "grasps",
 }
 
 
@@ -274,6 +275,24 @@ def test_a_policy_that_never_moves_never_places_the_box() -> None:
     # the box stays where it was put: the final distance is the distance at reset
     for e, d0 in zip(r.episode_results, start, strict=True):
         assert e.steps == limit and e.final_distance == pytest.approx(d0, abs=2e-3)
+
+
+def test_grasps_are_counted() -> None:
+    """Grasps per episode: the pick-and-place expert grasps once, a policy that never moves never; reach
+    reports no grasp."""
+    scripted = ev.evaluate_policy(PNP, "scripted", episodes=2, seed=0)
+    assert [e.grasps for e in scripted.episode_results] == [1, 1]
+    assert scripted.grasps == {
+        "mean": 1.0,
+        "never": 0.0,
+        "histogram": {"0": 0, "1": 2, "2": 0, "3": 0, "4": 0, "5+": 0},
+    }
+    n_act = gym.make(PNP).action_space.shape[0]  # type: ignore[index]
+    still = ev.evaluate_policy(PNP, lambda obs: np.zeros(n_act), episodes=1, seed=0, max_episode_steps=5)
+    assert still.episode_results[0].grasps == 0 and still.grasps is not None and still.grasps["never"] == 1.0
+    assert "| grasps per episode: mean / share with none | 0.00 / 1.000 |" in still.to_markdown()
+    reach = ev.evaluate_policy(REACH, "scripted", episodes=1, seed=0, max_episode_steps=5)
+    assert reach.episode_results[0].grasps is None and reach.grasps is None and "grasps" not in reach.to_markdown()
 
 
 def _markdown_numbers(md: str) -> dict[str, list[float]]:
