@@ -141,10 +141,9 @@ def load_transitions(
     Returns (transitions, {"id", "episodes", "steps"}). An episode's last step is its end; its
     success is the last step's ``info["is_success"]`` where infos were recorded. ``keep_infos``: each
     step's info as ``Transitions.infos`` (the info that ``step`` returned with the transition's next
-    observation: a reward that reads the info, relabelled by HER, needs it); a dataset without infos
-    then raises GantryValueError.
+    observation: a reward that reads the info, relabelled by HER, needs it), where the dataset recorded
+    infos (``train.collect`` records them all; without them ``infos`` is None).
     """
-    from gantry_env.errors import GantryValueError
     from train.teacher import OBS_KEYS, Transitions
 
     ds = open_dataset(dataset_id, data_dir)
@@ -163,13 +162,7 @@ def load_transitions(
         infos = ep.infos or {}
         if "is_success" in infos:
             successes.append(float(infos["is_success"][-1]))
-        if keep_infos:
-            if not infos:
-                raise GantryValueError(
-                    f"dataset {dataset_id!r} recorded no infos, and this task's reward reads them: collect it "
-                    "again with train.collect (it records every info key)"
-                )
-            # (T + 1,) per key: the reset's info, then each step's; transition t's is entry t + 1
+        if keep_infos and infos:  # (T + 1,) per key: the reset's info, then each step's; transition t's is t + 1
             step_infos.extend(_info_at(infos, t + 1) for t in range(n))
     cat = np.concatenate
     actions = cat(cols["act"])
@@ -181,7 +174,7 @@ def load_transitions(
         rewards=cat(cols["rew"]),
         ends=cat(cols["end"]),
         successes=successes,
-        infos=step_infos if keep_infos else None,
+        infos=step_infos if keep_infos and len(step_infos) == len(actions) else None,
     )
     return data, {"id": dataset_id, "episodes": int(ds.total_episodes), "steps": int(ds.total_steps)}
 
