@@ -178,8 +178,8 @@ class ScriptedStack(ScriptedPolicy):
         if opening < 2 * H - 0.005:  # closed on nothing: open and go back up
             return np.array([p[0], p[1], max(p[2], b[2] + APPROACH_HEIGHT)]), 1.0
         d_xy = float(np.linalg.norm(rel[:2]))
+        z = max(travel_z, b[2] + APPROACH_HEIGHT)  # [m] tcp height to approach box j at
         if self.gate["funnel"] > 0.0:
-            z = max(travel_z, b[2] + APPROACH_HEIGHT)
             if d_xy > NEAR + self.gate["funnel"] and p[2] < z - 0.02:  # rise straight up before moving sideways
                 return np.array([p[0], p[1], z]), 1.0
             share = self._funnel(d_xy, obs)  # descend as the gripper lines up with the box
@@ -189,7 +189,6 @@ class ScriptedStack(ScriptedPolicy):
         if d_xy > self.gate["xy_align"] or not aligned:
             if d_xy <= NEAR and aligned:
                 return np.array([b[0], b[1], max(p[2], b[2] + 0.03)]), 1.0
-            z = max(travel_z, b[2] + APPROACH_HEIGHT)
             if d_xy > NEAR and p[2] < z - 0.02:  # rise straight up before moving sideways
                 return np.array([p[0], p[1], z]), 1.0
             return np.array([b[0], b[1], z]), 1.0
