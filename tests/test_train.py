@@ -366,6 +366,42 @@ def test_box_yaw_features_are_the_quarter_turns_of_the_observed_yaws() -> None:
         extractor_kwargs("box_yaw", gym.make("GantryReach-v1").unwrapped.obs_layout)
 
 
+@pytest.mark.parametrize("env_id", ["GantryRackRetrieve-v1", "GantryRackStore-v1"])
+def test_rack_frame_features_are_the_scene_in_the_racks_frame(env_id: str) -> None:
+    """train.features.RackFrameFeatures: SB3's flattened observation, then the tcp, box and goal relative to the
+    slot and to each other and the tcp's axes, in the frame of gantry_env's ``rack_axes``, and the box's
+    quarter-turn yaw from the rack's approach."""
+    import torch as th
+
+    from gantry_env.envs.tasks.pick_and_place import box_yaw
+    from gantry_env.envs.tasks.rack import rack_axes
+    from train.features import RackFrameFeatures, extractor_kwargs
+
+    env = gym.make(env_id, control_type="ee_pose")
+    layout = env.unwrapped.obs_layout
+    ext = RackFrameFeatures(env.observation_space, **extractor_kwargs("rack_frame", layout))
+    obs, _ = env.reset(seed=5)
+    for _ in range(5):
+        obs, *_ = env.step(env.action_space.sample())
+    got = ext({k: th.as_tensor(v[None], dtype=th.float64) for k, v in obs.items()})[0].numpy()
+    o = obs["observation"]
+    c, s = layout.get(o, "rack_yaw")
+    psi = np.arctan2(s, c)
+    frame = np.stack(rack_axes(psi) + (np.array([0.0, 0.0, 1.0]),))  # rows a, l, z
+    tcp, box, slot = (layout.get(o, f) for f in ("tcp_pos", "object_pos", "slot_pos"))
+    goal = obs["desired_goal"]
+    rot = layout.get(o, "tcp_rot")
+    vectors = [tcp - slot, box - slot, box - tcp, goal - box, goal - tcp, rot[:3], rot[3:]]
+    turn = 4 * (box_yaw(layout.get(o, "object_quat")) - psi)
+    want = np.concatenate([frame @ v for v in vectors] + [[np.cos(turn), np.sin(turn)]])
+    flat = np.concatenate([obs[k] for k in env.observation_space.spaces])
+    assert ext.features_dim == flat.size + 23 == got.size
+    np.testing.assert_allclose(got[-23:], want, atol=1e-9)
+    np.testing.assert_allclose(got[:-23], flat, atol=1e-12)
+    with pytest.raises(ValueError, match="rack_frame needs object_pos, object_quat, slot_pos, rack_yaw"):
+        extractor_kwargs("rack_frame", gym.make("GantryReach-v1").unwrapped.obs_layout)
+
+
 def test_a_named_features_extractor_trains_saves_and_loads(tmp_path: Path) -> None:
     """``features_extractor_class: box_yaw`` in the hyperparameters (as in GantryStack-v1's entry): the arguments
     come from the env's layout, and the saved policy loads with its extractor."""

@@ -9,9 +9,16 @@ action was the one it failed to learn on the stack). :class:`BoxYawFeatures` add
 cos and sin of 4 (yaw_k - gripper yaw) and, from the second box on, of 4 (yaw_k-1 - yaw_k): smooth
 functions of the observation, periodic in a quarter turn as the task is.
 
+``rack_frame``: the rack stands at a random yaw, and the teacher's rack approach (through the open
+face, along the slot's line, the gripper turned to the slot) is the same in the rack's own frame
+whatever that yaw: an MLP fed world coordinates has to learn the rotation from the demonstrations.
+:class:`RackFrameFeatures` adds the tcp, the box and the goal relative to the slot and to each other,
+and the gripper's orientation, all in the rack's frame (axes: into the open face, along the face, up),
+and cos and sin of 4 (box yaw - rack yaw).
+
 In the YAML: ``policy_kwargs: {features_extractor_class: box_yaw, ...}``; ``train.train`` fills its
-arguments (where the boxes' quaternions and the tcp orientation are in the observation) from the
-env's own observation layout. A saved policy refers to the class by its import path
+arguments (where the fields it reads are in the observation) from the env's own observation layout
+(each class's ``layout_kwargs``). A saved policy refers to the class by its import path
 (``train.features.BoxYawFeatures``), so loading it needs this package importable, as any SB3
 policy with a custom extractor does.
 """
@@ -44,23 +51,90 @@ class BoxYawFeatures(CombinedExtractor):  # type: ignore[misc]  # SB3's classes 
         r = self.tcp_rot_start
         gripper = th.atan2(-o[:, r + 1], -o[:, r])  # (B,) as gantry_env.envs.robot.gripper_yaw
         yaws = []
-        for q in self.quat_starts:  # as gantry_env.envs.tasks.pick_and_place.box_yaw
-            w, x, y, z = o[:, q], o[:, q + 1], o[:, q + 2], o[:, q + 3]
-            yaws.append(th.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+        for q in self.quat_starts:
+            yaws.append(_box_yaw(o, q))
         turns = [yaw - gripper for yaw in yaws] + [a - b for a, b in zip(yaws[:-1], yaws[1:], strict=True)]
         extra = [f(4.0 * t) for t in turns for f in (th.cos, th.sin)]
         return th.cat([super().forward(observations), th.stack(extra, dim=1)], dim=1)
 
+    @staticmethod
+    def layout_kwargs(obs_layout: Any) -> dict[str, Any]:
+        quats = [f for f in obs_layout if f.name.endswith("_quat")]
+        if not quats or "tcp_rot" not in obs_layout:
+            raise ValueError("box_yaw needs box quaternions (*_quat) and tcp_rot (v1) in the observation")
+        return {"quat_starts": [obs_layout[f.name].start for f in quats], "tcp_rot_start": obs_layout["tcp_rot"].start}
+
+
+def _box_yaw(o: th.Tensor, q: int) -> th.Tensor:
+    """(B,) yaw [rad] of the quaternion (w, x, y, z) at index ``q`` of ``o``, as gantry_env's ``box_yaw``."""
+    w, x, y, z = o[:, q], o[:, q + 1], o[:, q + 2], o[:, q + 3]
+    return th.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+class RackFrameFeatures(CombinedExtractor):  # type: ignore[misc]
+    """SB3's ``CombinedExtractor`` plus the rack task's geometry in the rack's frame (23 numbers).
+
+    The frame's axes: a (into the open face, horizontal; ``rack_yaw`` is its cos, sin), l = z x a, z.
+    Features, in that frame: tcp - slot, box - slot, box - tcp, goal - box, goal - tcp (3 each, [m]),
+    the tcp's x and y axes (``tcp_rot``, 3 each), and cos, sin of 4 (box yaw - rack yaw). Arguments:
+    the index in ``observation`` of each field read.
+    """
+
+    N_EXTRA = 5 * 3 + 6 + 2
+
+    def __init__(
+        self,
+        observation_space: gym.spaces.Dict,
+        tcp_pos_start: int,
+        object_pos_start: int,
+        object_quat_start: int,
+        slot_pos_start: int,
+        rack_yaw_start: int,
+        tcp_rot_start: int,
+    ) -> None:
+        super().__init__(observation_space)
+        self.idx = {
+            "tcp": int(tcp_pos_start),
+            "box": int(object_pos_start),
+            "quat": int(object_quat_start),
+            "slot": int(slot_pos_start),
+            "yaw": int(rack_yaw_start),
+            "rot": int(tcp_rot_start),
+        }
+        self._features_dim += self.N_EXTRA
+
+    def forward(self, observations: dict[str, th.Tensor]) -> th.Tensor:
+        o = observations["observation"]  # (B, obs)
+        i = self.idx
+        c, s = o[:, i["yaw"] : i["yaw"] + 1], o[:, i["yaw"] + 1 : i["yaw"] + 2]  # (B, 1) each
+
+        def in_rack(v: th.Tensor) -> th.Tensor:  # (B, 3) world -> rack frame (a, l, z)
+            return th.cat([c * v[:, :1] + s * v[:, 1:2], -s * v[:, :1] + c * v[:, 1:2], v[:, 2:3]], dim=1)
+
+        tcp, box, slot = (o[:, i[k] : i[k] + 3] for k in ("tcp", "box", "slot"))
+        goal = observations["desired_goal"][:, :3]
+        rot = o[:, i["rot"] : i["rot"] + 6]
+        turn = 4.0 * (_box_yaw(o, i["quat"]) - th.atan2(s[:, 0], c[:, 0]))
+        vectors = [tcp - slot, box - slot, box - tcp, goal - box, goal - tcp, rot[:, :3], rot[:, 3:]]
+        extra = [in_rack(v) for v in vectors] + [th.stack([th.cos(turn), th.sin(turn)], dim=1)]
+        return th.cat([super().forward(observations), *extra], dim=1)
+
+    @staticmethod
+    def layout_kwargs(obs_layout: Any) -> dict[str, Any]:
+        fields = ("tcp_pos", "object_pos", "object_quat", "slot_pos", "rack_yaw", "tcp_rot")
+        missing = [f for f in fields if f not in obs_layout]
+        if missing:
+            raise ValueError(f"rack_frame needs {', '.join(missing)} in the observation (the rack tasks')")
+        return {f"{f}_start": obs_layout[f].start for f in fields}
+
 
 #: ``features_extractor_class`` names the YAML may use
-EXTRACTORS: dict[str, type] = {"box_yaw": BoxYawFeatures}
+EXTRACTORS: dict[str, type] = {"box_yaw": BoxYawFeatures, "rack_frame": RackFrameFeatures}
 
 
 def extractor_kwargs(name: str, obs_layout: Any) -> dict[str, Any]:
     """The arguments of extractor ``name`` for an env's observation layout (``env.unwrapped.obs_layout``)."""
     if name not in EXTRACTORS:
         raise ValueError(f"unknown features_extractor_class {name!r}; valid: {', '.join(EXTRACTORS)}")
-    quats = [f for f in obs_layout if f.name.endswith("_quat")]
-    if not quats or "tcp_rot" not in obs_layout:
-        raise ValueError(f"{name} needs box quaternions (*_quat) and tcp_rot (v1) in the observation")
-    return {"quat_starts": [obs_layout[f.name].start for f in quats], "tcp_rot_start": obs_layout["tcp_rot"].start}
+    kwargs: dict[str, Any] = EXTRACTORS[name].layout_kwargs(obs_layout)  # type: ignore[attr-defined]
+    return kwargs

@@ -66,7 +66,9 @@ GantryStackDense-v1:
 GantryRackRetrieve-v1: &rack
   <<: *stack
   env_kwargs: {control_type: ee_pose}
-  policy_kwargs: {net_arch: [256, 256, 256]}
+  # + the scene in the rack's frame (train/features.py): the rack stands at a random yaw; without them,
+  # best validation 0.42 (runs/rack_sac_dagger)
+  policy_kwargs: {net_arch: [256, 256, 256], features_extractor_class: rack_frame}
   # the teacher's share of the rollouts decays slowly (0.5 x 0.8^i): with 0.5^i the student took over
   # too soon, its rollouts failed and validation fell from 0.16 to 0.01 (runs/rack_sac_dagger_try1)
   teacher: {demo_episodes: 200, hold_steps: 100, bc_updates: 6000, dagger_iterations: 12, dagger_episodes: 80,
