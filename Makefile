@@ -17,11 +17,14 @@ venv: $(VENV)/.installed
 demo: venv
 	$(PY) -m train.demo
 
+# the suite runs on TEST_WORKERS processes (pytest-xdist); 2: both cores of the 2-core CI machine
+TEST_WORKERS ?= 2
+
 test: venv
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_WORKERS)
 
 test-slow: venv
-	$(PY) -m pytest -q -m slow
+	$(PY) -m pytest -q -m slow -n $(TEST_WORKERS)
 
 lint: venv
 	$(PY) -m ruff check gantry_env train tests benchmarks

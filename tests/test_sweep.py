@@ -43,7 +43,7 @@ def test_two_trial_sweep(tmp_path: Path) -> None:
     """Two learning rates, one trial each, 1 CPU per trial on a local Ray instance of 2 CPUs."""
     cfg_path, storage = _write(tmp_path, TINY), tmp_path / "store"
     cmd = [sys.executable, "-m", "train.sweep", str(cfg_path), "--storage", str(storage), "--num-cpus", "2"]
-    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)  # Ray starts slowly when busy
     assert r.returncode == 0, r.stderr[-3000:]
     exp = storage / "tiny"
     summary = json.loads((exp / "summary.json").read_text())
