@@ -286,6 +286,21 @@ def test_the_funnel_gate_makes_the_descent_continuous() -> None:
     assert z["funnel"][0] < -0.5 and z["funnel"][-1] > -0.1  # down when lined up, holding its height far off
 
 
+def test_the_experts_memo_follows_an_observation_array_reused_in_place() -> None:
+    """The expert keeps what its last observation said (one action reads it several times): a caller that
+    writes the next observation into the same arrays gets the actions of a fresh expert."""
+    env = gym.make("GantryStack-v1")
+    kept = make_scripted_policy(env)
+    obs, _ = env.reset(seed=2)
+    buf = {k: v.copy() for k, v in obs.items()}
+    for _ in range(60):
+        for k in buf:
+            buf[k][...] = obs[k]  # the same arrays, new contents
+        a = kept(buf)
+        np.testing.assert_array_equal(a, make_scripted_policy(env)(obs))
+        obs, *_ = env.step(a)
+
+
 @pytest.mark.parametrize("control_type", control_types(1))
 def test_expert_stacks_two_boxes(control_type: str) -> None:
     env = gym.make("GantryStack-v1", control_type=control_type)

@@ -33,6 +33,7 @@ from gantry_env.envs.robot import (
     check_version,
     down_at_yaw,
     gripper_yaw,
+    tcp_rotation,
 )
 from gantry_env.errors import GantryValueError
 from gantry_env.kinematics.forward import fk_and_jacobian
@@ -117,6 +118,16 @@ class ScriptedPolicy:
     def plan_yaw(self, obs: dict[str, FloatArray]) -> float:
         """Desired turn [rad] of the downward-pointing gripper about the vertical (v1); default: home's."""
         return 0.0
+
+    def yaw_error(self, obs: dict[str, FloatArray]) -> float:
+        """[rad] from the gripper's observed yaw to :meth:`plan_yaw`'s (v1)."""
+        now = gripper_yaw(tcp_rotation(self.obs, obs["observation"]))
+        return abs(wrap_angle(self.plan_yaw(obs) - now))
+
+    def yaw_aligned(self, obs: dict[str, FloatArray]) -> bool:
+        """The gripper within the ``yaw_align`` gate of :meth:`plan_yaw` (v1; v0: always, its boxes lie at
+        yaw 0 and the gripper keeps its home yaw). For the policies that have that gate."""
+        return self.version == 0 or self.yaw_error(obs) < self.gate["yaw_align"]
 
     def plan_rotation(self, obs: dict[str, FloatArray]) -> FloatArray:
         """(3, 3) desired R_world_tcp of the ``ee_pose`` and ``joints`` actions (v1); default: pointing

@@ -187,7 +187,7 @@ class ScriptedPickAndPlace(ScriptedPolicy):
             return np.array([b[0], b[1], b[2] + APPROACH_HEIGHT]), 1.0  # done: retreat upwards, open
         if opening < 2 * H - 0.005:  # closed on nothing: open and go back up
             return np.array([p[0], p[1], b[2] + APPROACH_HEIGHT]), 1.0
-        aligned = self._yaw_aligned(obs)
+        aligned = self.yaw_aligned(obs)
         if np.linalg.norm(rel[:2]) > xy_align or not aligned:
             near = np.linalg.norm(rel[:2]) <= 0.03 and aligned
             z = max(p[2], b[2] + 0.03) if near else b[2] + APPROACH_HEIGHT
@@ -207,12 +207,6 @@ class ScriptedPickAndPlace(ScriptedPolicy):
         theta = box_yaw(L.get(o, "object_quat"))
         quarter = 0.5 * math.pi
         return theta + quarter * round(wrap_angle(now - theta) / quarter)
-
-    def _yaw_aligned(self, obs: dict[str, FloatArray]) -> bool:
-        if self.version == 0:
-            return True  # v0: boxes lie at yaw 0 and the gripper keeps its home yaw
-        now = gripper_yaw(tcp_rotation(self.obs, obs["observation"]))
-        return abs(wrap_angle(self.plan_yaw(obs) - now)) < self.gate["yaw_align"]
 
 
 # --- the task ------------------------------------------------------------------------------------

@@ -28,7 +28,6 @@ from gantry_env.envs.tasks.pick_and_place import (
     quat_from_yaw,
 )
 from gantry_env.errors import GantryValueError
-from gantry_env.kinematics.so3 import wrap_angle
 from gantry_env.model import constants as C
 from gantry_env.policies.scripted import ScriptedPolicy
 
@@ -120,8 +119,17 @@ class ScriptedStack(ScriptedPolicy):
     #: (a continuous law a student can follow; the decisions to grasp and release stay at the gates)
     gates = {**ScriptedPickAndPlace.gates, "funnel": 0.0}
 
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._memo: tuple[bytes, dict[str, Any]] | None = None  # the last observation's _state
+
     def _state(self, obs: dict[str, FloatArray]) -> dict[str, Any]:
-        o = obs["observation"]
+        """What the observation says (the boxes, their places, which is held, which is next); one action
+        asks for it several times (plan, plan_yaw, the gates), so the last one is kept."""
+        key = np.asarray(obs["observation"]).tobytes()
+        if self._memo is not None and self._memo[0] == key:
+            return self._memo[1]
+        o = np.array(obs["observation"])  # a copy: the caller may reuse its array
         L = self.obs
         n = n_boxes_of(L)
         boxes = np.array([L.get(o, f"{box_name(k)}_pos") for k in range(n)])  # (n, 3)
@@ -131,7 +139,9 @@ class ScriptedStack(ScriptedPolicy):
         held = next((k for k in range(n) if grasped_box(L, o, k)), None)
         stacked = [float(np.linalg.norm(boxes[k] - places[k])) < DONE_TOLERANCE and held != k for k in range(n)]
         nxt = next((k for k in range(n) if not all(stacked[: k + 1])), None)
-        return {"o": o, "n": n, "boxes": boxes, "yaws": yaws, "places": places, "held": held, "next": nxt}
+        state = {"o": o, "n": n, "boxes": boxes, "yaws": yaws, "places": places, "held": held, "next": nxt}
+        self._memo = (key, state)
+        return state
 
     def _place(self, s: dict[str, Any], k: int) -> FloatArray:
         """(3,) where box k is released: over the footprint, resting on box k-1 as it stands."""
@@ -163,7 +173,7 @@ class ScriptedStack(ScriptedPolicy):
                     target_b = np.array([goal[0], goal[1], carry_z])
             elif self.gate["funnel"] > 0.0:  # lower as the box lines up: 2 cm above its place at most
                 target_b = np.array([goal[0], goal[1], goal[2] + 0.02 * self._funnel(d_xy, obs)])
-            elif d_xy > self.gate["xy_align"] or not self._yaw_aligned(obs):
+            elif d_xy > self.gate["xy_align"] or not self.yaw_aligned(obs):
                 target_b = np.array([goal[0], goal[1], max(b[2], goal[2] + 0.02)])
             else:
                 target_b = goal
@@ -185,7 +195,7 @@ class ScriptedStack(ScriptedPolicy):
             share = self._funnel(d_xy, obs)  # descend as the gripper lines up with the box
             if share > 0.0:
                 return np.array([b[0], b[1], b[2] + share * (z - b[2])]), 1.0
-        aligned = self._yaw_aligned(obs)
+        aligned = self.yaw_aligned(obs)
         if d_xy > self.gate["xy_align"] or not aligned:
             if d_xy <= NEAR and aligned:
                 return np.array([b[0], b[1], max(p[2], b[2] + 0.03)]), 1.0
@@ -212,20 +222,12 @@ class ScriptedStack(ScriptedPolicy):
         theta = s["yaws"][j]
         return now - _quarter(now - theta)
 
-    def _yaw_error(self, obs: dict[str, FloatArray]) -> float:
-        """[rad] from the gripper's yaw to the planned one."""
-        now = gripper_yaw(tcp_rotation(self.obs, obs["observation"]))
-        return abs(wrap_angle(self.plan_yaw(obs) - now))
-
-    def _yaw_aligned(self, obs: dict[str, FloatArray]) -> bool:
-        return self._yaw_error(obs) < self.gate["yaw_align"]
-
     def _funnel(self, d_xy: float, obs: dict[str, FloatArray]) -> float:
         """With the ``funnel`` gate: the share (0..1) of the approach height to stay up at, growing with the
         misalignment beyond the gates (horizontal [m] plus FUNNEL_YAW x yaw [rad]) over ``funnel`` [m];
         0 once lined up within them (then the expert's descent and grasp)."""
         g = self.gate
-        e = max(0.0, d_xy - g["xy_align"]) + FUNNEL_YAW * max(0.0, self._yaw_error(obs) - g["yaw_align"])
+        e = max(0.0, d_xy - g["xy_align"]) + FUNNEL_YAW * max(0.0, self.yaw_error(obs) - g["yaw_align"])
         return min(1.0, e / g["funnel"])
 
 
