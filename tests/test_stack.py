@@ -252,7 +252,7 @@ def test_the_dagger_teachers_wider_gates_still_stack() -> None:
         assert success and first is not None and contacts == 0, f"seed {seed}: {success}, {first}, {contacts}"
     obs, _ = env.reset(seed=0)
     differ = 0
-    for _ in range(first):
+    for _ in range(200):  # along the teacher's own episode, the two disagree somewhere
         a = teacher(obs)
         differ += int(not np.array_equal(a, expert(obs)))
         obs, *_ = env.step(a)
