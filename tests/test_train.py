@@ -369,12 +369,14 @@ def test_box_yaw_features_are_the_quarter_turns_of_the_observed_yaws() -> None:
 @pytest.mark.parametrize("env_id", ["GantryRackRetrieve-v1", "GantryRackStore-v1"])
 def test_rack_frame_features_are_the_scene_in_the_racks_frame(env_id: str) -> None:
     """train.features.RackFrameFeatures: SB3's flattened observation, then the tcp, box and goal relative to the
-    slot and to each other and the tcp's axes, in the frame of gantry_env's ``rack_axes``, and the box's
-    quarter-turn yaw from the rack's approach."""
+    slot and to each other and the tcp's axes, in the frame of gantry_env's ``rack_axes``, the box's
+    quarter-turn yaw from the rack's approach, and the tcp of the servo targets (``fk(q_ref)``) relative to
+    the slot, the box and the goal."""
     import torch as th
 
     from gantry_env.envs.tasks.pick_and_place import box_yaw
     from gantry_env.envs.tasks.rack import rack_axes
+    from gantry_env.kinematics.forward import fk
     from train.features import RackFrameFeatures, extractor_kwargs
 
     env = gym.make(env_id, control_type="ee_pose")
@@ -393,11 +395,23 @@ def test_rack_frame_features_are_the_scene_in_the_racks_frame(env_id: str) -> No
     rot = layout.get(o, "tcp_rot")
     vectors = [tcp - slot, box - slot, box - tcp, goal - box, goal - tcp, rot[:3], rot[3:]]
     turn = 4 * (box_yaw(layout.get(o, "object_quat")) - psi)
-    want = np.concatenate([frame @ v for v in vectors] + [[np.cos(turn), np.sin(turn)]])
+    ref = fk(layout.get(o, "q_ref"))[:3, 3]  # the tcp of the servo targets
+    want = np.concatenate(
+        [frame @ v for v in vectors]
+        + [[np.cos(turn), np.sin(turn)]]
+        + [frame @ v for v in (ref - slot, box - ref, goal - ref)]
+    )
     flat = np.concatenate([obs[k] for k in env.observation_space.spaces])
-    assert ext.features_dim == flat.size + 23 == got.size
-    np.testing.assert_allclose(got[-23:], want, atol=1e-9)
-    np.testing.assert_allclose(got[:-23], flat, atol=1e-12)
+    assert ext.features_dim == flat.size + 32 == got.size
+    np.testing.assert_allclose(got[-32:], want, atol=1e-9)
+    np.testing.assert_allclose(got[:-32], flat, atol=1e-12)
+    assert np.linalg.norm(ref - tcp) > 1e-3  # (after random actions the servo targets lead the tcp)
+    # without q_ref_start (the extractor's first form, as saved policies of it name it): the first 23 only
+    kwargs = extractor_kwargs("rack_frame", layout)
+    del kwargs["q_ref_start"]
+    first = RackFrameFeatures(env.observation_space, **kwargs)
+    got23 = first({k: th.as_tensor(v[None], dtype=th.float64) for k, v in obs.items()})[0].numpy()
+    np.testing.assert_allclose(got23, got[:-9], atol=1e-12)
     with pytest.raises(ValueError, match="rack_frame needs object_pos, object_quat, slot_pos, rack_yaw"):
         extractor_kwargs("rack_frame", gym.make("GantryReach-v1").unwrapped.obs_layout)
 

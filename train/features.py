@@ -28,8 +28,11 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 import torch as th
 from stable_baselines3.common.torch_layers import CombinedExtractor
+
+from gantry_env.kinematics.forward import fk
 
 
 class BoxYawFeatures(CombinedExtractor):  # type: ignore[misc]  # SB3's classes are untyped for mypy
@@ -65,6 +68,13 @@ class BoxYawFeatures(CombinedExtractor):  # type: ignore[misc]  # SB3's classes 
         return {"quat_starts": [obs_layout[f.name].start for f in quats], "tcp_rot_start": obs_layout["tcp_rot"].start}
 
 
+def servo_tcp(o: th.Tensor, q_ref_start: int) -> th.Tensor:
+    """(B, 3) tcp position [m] of the servo targets ``q_ref`` (8 numbers from ``q_ref_start`` of ``o``):
+    gantry_env's analytic ``fk`` (numpy; an observation needs no gradient)."""
+    q = o[:, q_ref_start : q_ref_start + 8].detach().cpu().numpy().astype(np.float64)
+    return th.as_tensor(fk(q)[:, :3, 3], dtype=o.dtype, device=o.device)
+
+
 def _box_yaw(o: th.Tensor, q: int) -> th.Tensor:
     """(B,) yaw [rad] of the quaternion (w, x, y, z) at index ``q`` of ``o``, as gantry_env's ``box_yaw``."""
     w, x, y, z = o[:, q], o[:, q + 1], o[:, q + 2], o[:, q + 3]
@@ -72,15 +82,19 @@ def _box_yaw(o: th.Tensor, q: int) -> th.Tensor:
 
 
 class RackFrameFeatures(CombinedExtractor):  # type: ignore[misc]
-    """SB3's ``CombinedExtractor`` plus the rack task's geometry in the rack's frame (23 numbers).
+    """SB3's ``CombinedExtractor`` plus the rack task's geometry in the rack's frame (23 numbers, 32 with
+    ``q_ref_start``).
 
     The frame's axes: a (into the open face, horizontal; ``rack_yaw`` is its cos, sin), l = z x a, z.
     Features, in that frame: tcp - slot, box - slot, box - tcp, goal - box, goal - tcp (3 each, [m]),
-    the tcp's x and y axes (``tcp_rot``, 3 each), and cos, sin of 4 (box yaw - rack yaw). Arguments:
-    the index in ``observation`` of each field read.
+    the tcp's x and y axes (``tcp_rot``, 3 each), and cos, sin of 4 (box yaw - rack yaw); with
+    ``q_ref_start`` also the tcp of the servo targets (``fk(q_ref)``, where an action moves from; the
+    measured tcp lags it by centimetres at speed) - slot, box - it, goal - it. Arguments: the index in
+    ``observation`` of each field read.
     """
 
     N_EXTRA = 5 * 3 + 6 + 2
+    N_REF = 3 * 3
 
     def __init__(
         self,
@@ -91,8 +105,10 @@ class RackFrameFeatures(CombinedExtractor):  # type: ignore[misc]
         slot_pos_start: int,
         rack_yaw_start: int,
         tcp_rot_start: int,
+        q_ref_start: int | None = None,
     ) -> None:
         super().__init__(observation_space)
+        self.q_ref_start = None if q_ref_start is None else int(q_ref_start)
         self.idx = {
             "tcp": int(tcp_pos_start),
             "box": int(object_pos_start),
@@ -101,7 +117,7 @@ class RackFrameFeatures(CombinedExtractor):  # type: ignore[misc]
             "yaw": int(rack_yaw_start),
             "rot": int(tcp_rot_start),
         }
-        self._features_dim += self.N_EXTRA
+        self._features_dim += self.N_EXTRA + (0 if self.q_ref_start is None else self.N_REF)
 
     def forward(self, observations: dict[str, th.Tensor]) -> th.Tensor:
         o = observations["observation"]  # (B, obs)
@@ -117,11 +133,14 @@ class RackFrameFeatures(CombinedExtractor):  # type: ignore[misc]
         turn = 4.0 * (_box_yaw(o, i["quat"]) - th.atan2(s[:, 0], c[:, 0]))
         vectors = [tcp - slot, box - slot, box - tcp, goal - box, goal - tcp, rot[:, :3], rot[:, 3:]]
         extra = [in_rack(v) for v in vectors] + [th.stack([th.cos(turn), th.sin(turn)], dim=1)]
+        if self.q_ref_start is not None:
+            ref = servo_tcp(o, self.q_ref_start)
+            extra += [in_rack(v) for v in (ref - slot, box - ref, goal - ref)]
         return th.cat([super().forward(observations), *extra], dim=1)
 
     @staticmethod
     def layout_kwargs(obs_layout: Any) -> dict[str, Any]:
-        fields = ("tcp_pos", "object_pos", "object_quat", "slot_pos", "rack_yaw", "tcp_rot")
+        fields = ("tcp_pos", "object_pos", "object_quat", "slot_pos", "rack_yaw", "tcp_rot", "q_ref")
         missing = [f for f in fields if f not in obs_layout]
         if missing:
             raise ValueError(f"rack_frame needs {', '.join(missing)} in the observation (the rack tasks')")
