@@ -337,11 +337,13 @@ def test_compare_figures_wrap_at_three_panels_a_row(n: int, shape: tuple[int, in
 
 def test_box_yaw_features_are_the_quarter_turns_of_the_observed_yaws() -> None:
     """train.features.BoxYawFeatures: SB3's flattened observation, then cos/sin of 4x the turn of each box
-    from the gripper and of each box from the one before, from the same functions the teacher uses."""
+    from the gripper and of each box from the one before, from the same functions the teacher uses, then
+    the tcp, the boxes and the goals relative to the tcp of the servo targets."""
     import torch as th
 
     from gantry_env.envs.robot import gripper_yaw, tcp_rotation
     from gantry_env.envs.tasks.pick_and_place import box_yaw
+    from gantry_env.kinematics.forward import fk
     from train.features import BoxYawFeatures, extractor_kwargs
 
     env = gym.make("GantryStack-v1", n_boxes=3)
@@ -356,10 +358,17 @@ def test_box_yaw_features_are_the_quarter_turns_of_the_observed_yaws() -> None:
     y = [box_yaw(layout.get(o, n)) for n in ("object_quat", "object_1_quat", "object_2_quat")]
     turns = [y[0] - g, y[1] - g, y[2] - g, y[0] - y[1], y[1] - y[2]]
     want = np.array([f(4 * t) for t in turns for f in (np.cos, np.sin)])
+    ref = fk(layout.get(o, "q_ref"))[:3, 3]  # the tcp of the servo targets
+    points = [layout.get(o, n) for n in ("tcp_pos", "object_pos", "object_1_pos", "object_2_pos")]
+    want = np.concatenate([want, *(p - ref for p in points), *(obs["desired_goal"].reshape(3, 3) - ref)])
     flat = np.concatenate([obs[k] for k in env.observation_space.spaces])  # CombinedExtractor: the space's key order
-    assert ext.features_dim == flat.size + 10 == got.size
-    np.testing.assert_allclose(got[-10:], want, atol=1e-9)
-    np.testing.assert_allclose(got[:-10], flat, atol=1e-12)
+    assert ext.features_dim == flat.size + 10 + 3 * 7 == got.size
+    np.testing.assert_allclose(got[flat.size :], want, atol=1e-9)
+    np.testing.assert_allclose(got[: flat.size], flat, atol=1e-12)
+    # the first form (no q_ref_start), as saved policies of it name it: the yaw features only
+    first = BoxYawFeatures(env.observation_space, quat_starts=ext.quat_starts, tcp_rot_start=ext.tcp_rot_start)
+    got_first = first({k: th.as_tensor(v[None], dtype=th.float64) for k, v in obs.items()})[0].numpy()
+    np.testing.assert_allclose(got_first, got[: flat.size + 10], atol=1e-12)
     with pytest.raises(ValueError, match="unknown features_extractor_class 'nope'; valid: box_yaw"):
         extractor_kwargs("nope", layout)
     with pytest.raises(ValueError, match=r"needs box quaternions"):

@@ -7,14 +7,21 @@ yaw command is a sawtooth of the box's yaw with a period of 90° (from the box's
 eighth harmonic of its half angle): an MLP fed the quaternion averages it away (the teacher's yaw
 action was the one it failed to learn on the stack). :class:`BoxYawFeatures` adds, for every box k,
 cos and sin of 4 (yaw_k - gripper yaw) and, from the second box on, of 4 (yaw_k-1 - yaw_k): smooth
-functions of the observation, periodic in a quarter turn as the task is.
+functions of the observation, periodic in a quarter turn as the task is; and the tcp, the boxes and
+the goals relative to the tcp of the servo targets.
 
 ``rack_frame``: the rack stands at a random yaw, and the teacher's rack approach (through the open
 face, along the slot's line, the gripper turned to the slot) is the same in the rack's own frame
 whatever that yaw: an MLP fed world coordinates has to learn the rotation from the demonstrations.
 :class:`RackFrameFeatures` adds the tcp, the box and the goal relative to the slot and to each other,
 and the gripper's orientation, all in the rack's frame (axes: into the open face, along the face, up),
-and cos and sin of 4 (box yaw - rack yaw).
+and cos and sin of 4 (box yaw - rack yaw), and the slot, the box and the goal relative to the tcp of the
+servo targets.
+
+Both take the tcp of the servo targets, ``fk(q_ref)``, from gantry_env's analytic kinematics: the
+teacher's ``ee`` action is the step from there to its waypoint, and the measured tcp lags it (in the
+experts' stack and rack episodes by 12 mm at the median, 37-71 mm at the 90th percentile), more than
+the millimetres between the teacher's decisions.
 
 In the YAML: ``policy_kwargs: {features_extractor_class: box_yaw, ...}``; ``train.train`` fills its
 arguments (where the fields it reads are in the observation) from the env's own observation layout
@@ -39,15 +46,33 @@ class BoxYawFeatures(CombinedExtractor):  # type: ignore[misc]  # SB3's classes 
     """SB3's ``CombinedExtractor`` (every key flattened and concatenated) plus quarter-turn yaw features.
 
     ``quat_starts``: index in ``observation`` of each box's quaternion (w, x, y, z), in the task's box
-    order; ``tcp_rot_start``: index of the ``tcp_rot`` field (columns x and y of R_world_tcp).
+    order; ``tcp_rot_start``: index of the ``tcp_rot`` field (columns x and y of R_world_tcp). With
+    ``q_ref_start`` (and ``tcp_pos_start``, ``pos_starts``: the tcp's and each box's position) also the
+    tcp, every box and every 3-vector of ``desired_goal`` relative to the tcp of the servo targets
+    (``fk(q_ref)``, where an action moves from; the measured tcp lags it by centimetres at speed).
     """
 
-    def __init__(self, observation_space: gym.spaces.Dict, quat_starts: list[int], tcp_rot_start: int) -> None:
+    def __init__(
+        self,
+        observation_space: gym.spaces.Dict,
+        quat_starts: list[int],
+        tcp_rot_start: int,
+        q_ref_start: int | None = None,
+        tcp_pos_start: int | None = None,
+        pos_starts: list[int] | None = None,
+    ) -> None:
         super().__init__(observation_space)
         self.quat_starts = [int(q) for q in quat_starts]
         self.tcp_rot_start = int(tcp_rot_start)
         n = len(self.quat_starts)
         self._features_dim += 2 * n + 2 * max(0, n - 1)
+        self.q_ref_start = None if q_ref_start is None else int(q_ref_start)
+        if self.q_ref_start is not None:
+            if tcp_pos_start is None or pos_starts is None:
+                raise ValueError("box_yaw with q_ref_start needs tcp_pos_start and pos_starts")
+            self.tcp_pos_start, self.pos_starts = int(tcp_pos_start), [int(p) for p in pos_starts]
+            n_goal = int(np.prod(observation_space["desired_goal"].shape)) // 3
+            self._features_dim += 3 * (1 + len(self.pos_starts) + n_goal)
 
     def forward(self, observations: dict[str, th.Tensor]) -> th.Tensor:
         o = observations["observation"]  # (B, obs)
@@ -58,14 +83,26 @@ class BoxYawFeatures(CombinedExtractor):  # type: ignore[misc]  # SB3's classes 
             yaws.append(_box_yaw(o, q))
         turns = [yaw - gripper for yaw in yaws] + [a - b for a, b in zip(yaws[:-1], yaws[1:], strict=True)]
         extra = [f(4.0 * t) for t in turns for f in (th.cos, th.sin)]
-        return th.cat([super().forward(observations), th.stack(extra, dim=1)], dim=1)
+        out = [super().forward(observations), th.stack(extra, dim=1)]
+        if self.q_ref_start is not None:
+            ref = servo_tcp(o, self.q_ref_start)  # (B, 3)
+            goals = observations["desired_goal"].reshape(len(o), -1, 3)  # (B, n_goal, 3)
+            points = [o[:, i : i + 3] for i in [self.tcp_pos_start, *self.pos_starts]] + list(goals.unbind(1))
+            out += [p - ref for p in points]
+        return th.cat(out, dim=1)
 
     @staticmethod
     def layout_kwargs(obs_layout: Any) -> dict[str, Any]:
         quats = [f for f in obs_layout if f.name.endswith("_quat")]
         if not quats or "tcp_rot" not in obs_layout:
             raise ValueError("box_yaw needs box quaternions (*_quat) and tcp_rot (v1) in the observation")
-        return {"quat_starts": [obs_layout[f.name].start for f in quats], "tcp_rot_start": obs_layout["tcp_rot"].start}
+        return {
+            "quat_starts": [obs_layout[f.name].start for f in quats],
+            "tcp_rot_start": obs_layout["tcp_rot"].start,
+            "q_ref_start": obs_layout["q_ref"].start,
+            "tcp_pos_start": obs_layout["tcp_pos"].start,
+            "pos_starts": [obs_layout[f.name[: -len("_quat")] + "_pos"].start for f in quats],
+        }
 
 
 def servo_tcp(o: th.Tensor, q_ref_start: int) -> th.Tensor:

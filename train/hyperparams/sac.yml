@@ -43,7 +43,8 @@ GantryStack-v1: &stack
   <<: *pnp
   env_kwargs: {control_type: ee}
   # + quarter-turn yaw features of the boxes (train/features.py): the teacher's yaw command is a
-  # 90-degree sawtooth of each box's yaw that the plain MLP did not learn (runs/stack_sac_dagger_try1)
+  # 90-degree sawtooth of each box's yaw that the plain MLP did not learn (runs/stack_sac_dagger_try1);
+  # since try 4 they also hold the positions relative to the servo targets' tcp
   policy_kwargs: {net_arch: [256, 256, 256], features_extractor_class: box_yaw}
   n_envs: 4
   buffer_size: 500000
