@@ -1,0 +1,105 @@
+"""README's learned-policy rows against what ``train.compare`` measured.
+
+A table row that names one committed run (`` `runs/NAME` ``, not a row of several training seeds) and
+prints a held-out success with its 95 % interval, "0.855 (0.80–0.90)", must print what was measured on
+the held-out seeds 10000..10199 (200 episodes): by a ``train.compare`` output
+(``runs/compare*/comparison.json``) or by the run's own evaluation (``runs/NAME/policy.json``); its
+"env steps (teacher's)" cell, the run's counts there. A re-trained run, or a row copied from another,
+fails here.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from typing import Any
+
+import pytest
+from readme_tables import README, printed_number
+
+ROOT = README.parent
+RUN = re.compile(r"`runs/([A-Za-z0-9_]+)`")
+SUCCESS = re.compile(r"^\**(?P<rate>[01]\.\d{3})\**\s*\((?P<lo>[01]\.\d{2})[–-](?P<hi>[01]\.\d{2})\)$")
+STEPS = re.compile(r"^(?P<all>\d{1,3}(?:,\d{3})*) \((?P<teacher>\d{1,3}(?:,\d{3})*)\)$")
+
+
+def _rows() -> list[tuple[str, str, str | None]]:
+    """(run name, success cell, steps cell or None) of every README row that names exactly one run."""
+    out = []
+    for line in README.read_text(encoding="utf-8").splitlines():
+        if not line.startswith("|") or "`_s" in line:  # a row of several seeds names `_s1`, `_s2`
+            continue
+        runs = set(RUN.findall(line))
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        success = [c for c in cells if SUCCESS.match(c)]
+        if len(runs) == 1 and len(success) == 1:
+            steps = [c for c in cells if STEPS.match(c)]
+            out.append((runs.pop(), success[0], steps[0] if len(steps) == 1 else None))
+    return out
+
+
+def _measured(name: str) -> list[dict[str, Any]]:
+    """Policy ``name``'s held-out results: its entries in every committed ``train.compare`` output, and the
+    run's own held-out evaluation at the end of its training (``policy.json``; the same seeds and
+    evaluation, of the policy as it was then)."""
+    out = []
+    for path in sorted((ROOT / "runs").glob("compare*/comparison.json")):
+        for entry in json.loads(path.read_text()):
+            if entry["policy"] == name:
+                out.append(entry | {"file": str(path.relative_to(ROOT))})
+    meta_path = ROOT / "runs" / name / "policy.json"
+    if meta_path.is_file():
+        meta = json.loads(meta_path.read_text())
+        ev = meta["evaluation"]
+        if "success_rate_ci95_low" in ev:
+            out.append({
+                "file": str(meta_path.relative_to(ROOT)),
+                "seeds": ev.get("seeds"),
+                "episodes": ev["n_episodes"],
+                "success_rate": ev["success_rate"],
+                "ci95": [ev["success_rate_ci95_low"], ev["success_rate_ci95_high"]],
+                "train_env_steps": meta["env_steps_used"],
+                "teacher_env_steps": meta["teacher_env_steps"],
+            })  # fmt: skip
+    return out
+
+
+ROWS = _rows()
+
+
+def test_readme_has_the_rows() -> None:
+    """The rows are found at all (so that the test below cannot pass on none)."""
+    names = {r[0] for r in ROWS}
+    assert {"rack_sac_dagger_frame", "pnp_sac_dagger_hold", "reach_sac_dagger", "rack_sac_her"} <= names, names
+
+
+def _matches(entry: dict[str, Any], success: str, steps: str | None) -> bool:
+    m = SUCCESS.match(success)
+    assert m is not None
+    if entry["seeds"] != [10000, 10199] or entry["episodes"] != 200:
+        return False
+    ok = printed_number(m["rate"]).holds(entry["success_rate"])
+    ok &= printed_number(m["lo"]).holds(entry["ci95"][0]) and printed_number(m["hi"]).holds(entry["ci95"][1])
+    if steps is not None:
+        s = STEPS.match(steps)
+        assert s is not None
+        got = (int(s["all"].replace(",", "")), int(s["teacher"].replace(",", "")))
+        ok &= got == (entry["train_env_steps"], entry["teacher_env_steps"])
+    return bool(ok)
+
+
+@pytest.mark.parametrize(("name", "success", "steps"), ROWS, ids=[f"{r[0]}-{i}" for i, r in enumerate(ROWS)])
+def test_a_rows_success_and_steps_are_what_train_compare_measured(name: str, success: str, steps: str | None) -> None:
+    entries = _measured(name)
+    assert entries, f"README names runs/{name}, of which neither train.compare nor its policy.json has a result"
+    measured = [
+        (
+            e["file"],
+            round(e["success_rate"], 4),
+            [round(c, 3) for c in e["ci95"]],
+            e["train_env_steps"],
+            e["teacher_env_steps"],
+        )
+        for e in entries
+    ]
+    assert any(_matches(e, success, steps) for e in entries), f"README: {success}, {steps}; measured: {measured}"
