@@ -375,6 +375,92 @@ def test_box_yaw_features_are_the_quarter_turns_of_the_observed_yaws() -> None:
         extractor_kwargs("box_yaw", gym.make("GantryReach-v1").unwrapped.obs_layout)
 
 
+def test_stack_phase_features_are_the_task_rules_view_of_the_stacking() -> None:
+    """train.features.StackPhaseFeatures: box_yaw's features, then per box held / next / stacked as the task's
+    ``stack_phase`` says for each observation of an expert episode (box 0 held, then box 1, then none next),
+    and the box acted on: where the tcp goes, relative to the tcp and to the servo targets' tcp, and the
+    box in the tcp frame; zeros once every box is stacked."""
+    import torch as th
+
+    from gantry_env.envs.robot import tcp_rotation
+    from gantry_env.envs.tasks.stack import release_place, stack_phase, stack_targets
+    from gantry_env.kinematics.forward import fk
+    from gantry_env.policies import make_scripted_policy
+    from train.features import BoxYawFeatures, StackPhaseFeatures, extractor_kwargs
+
+    env = gym.make("GantryStack-v1")
+    layout = env.unwrapped.obs_layout
+    kwargs = extractor_kwargs("stack_phase", layout)
+    assert kwargs["n_boxes"] == 2
+    ext = StackPhaseFeatures(env.observation_space, **kwargs)
+    base = BoxYawFeatures(env.observation_space, **{k: v for k, v in kwargs.items() if k != "n_boxes"})
+    policy = make_scripted_policy(env)
+    obs, _ = env.reset(seed=1)
+    seen = []
+    for _ in range(env.spec.max_episode_steps):
+        batch = {k: th.as_tensor(v[None], dtype=th.float64) for k, v in obs.items()}
+        got = ext(batch)[0].numpy()
+        np.testing.assert_allclose(got[: base.features_dim], base(batch)[0].numpy(), atol=1e-12)
+        extra = got[base.features_dim :]
+        assert ext.features_dim == base.features_dim + 3 * 2 + 9 == got.size
+        o = obs["observation"]
+        held, nxt, stacked = stack_phase(layout, o)
+        want = [float(held == k) for k in range(2)] + [float(nxt == k) for k in range(2)] + [float(v) for v in stacked]
+        np.testing.assert_array_equal(extra[:6], want)
+        tcp, ref = layout.get(o, "tcp_pos"), fk(layout.get(o, "q_ref"))[:3, 3]
+        act = held if held is not None else nxt
+        if act is None:
+            np.testing.assert_array_equal(extra[6:], 0.0)
+        else:
+            boxes = np.stack([layout.get(o, n) for n in ("object_pos", "object_1_pos")])
+            rel = layout.get(o, ("object_rel_tcp", "object_1_rel_tcp")[act])
+            places = stack_targets(layout.get(o, "target_pos"), 2).reshape(2, 3)
+            goes = boxes[act] if held is None else release_place(places, boxes, act) - rel
+            want_v = np.concatenate([goes - tcp, goes - ref, tcp_rotation(layout, o).T @ rel])
+            np.testing.assert_allclose(extra[6:], want_v, atol=1e-9)
+        seen.append((held, nxt))
+        obs, _, _, _, info = env.step(policy(obs))
+        if info["is_success"]:
+            break
+    assert info["is_success"]
+    phases = [p for i, p in enumerate(seen) if i == 0 or p != seen[i - 1]]  # the phases in order
+    assert (0, 0) in phases and (1, 1) in phases and phases[0] == (None, 0)
+    assert phases.index((0, 0)) < phases.index((None, 1)) < phases.index((1, 1))
+    with pytest.raises(ValueError, match="stack_phase needs the stack task's observation"):
+        extractor_kwargs("stack_phase", gym.make("GantryRackRetrieve-v1").unwrapped.obs_layout)
+
+
+def test_the_batched_grasp_and_stack_rules_are_the_one_row_rules_per_row() -> None:
+    """``grasped``, ``tcp_rotations`` and ``stack_phases`` over a batch of observations give, row by row, what
+    ``is_grasped``, ``tcp_rotation`` and ``stack_phase`` give for each (the learned policies' features use
+    the batched forms)."""
+    from gantry_env.envs.robot import tcp_rotation, tcp_rotations
+    from gantry_env.envs.tasks.pick_and_place import grasped, is_grasped
+    from gantry_env.envs.tasks.stack import stack_phase, stack_phases
+    from gantry_env.policies import make_scripted_policy
+
+    env = gym.make("GantryStack-v1", n_boxes=3)
+    layout = env.unwrapped.obs_layout
+    policy = make_scripted_policy(env)
+    obs, _ = env.reset(seed=0)
+    rows = []
+    for _ in range(450):
+        rows.append(obs["observation"])
+        obs, *_ = env.step(policy(obs))
+    batch = np.array(rows)
+    held, nxt, stacked = stack_phases(layout, batch)
+    one = [stack_phase(layout, o) for o in batch]
+    pairs = [(None if h < 0 else h, None if j < 0 else j) for h, j in zip(held, nxt, strict=True)]
+    assert pairs == [(h, j) for h, j, _ in one]
+    assert stacked.tolist() == [s for _, _, s in one]
+    assert {int(h) for h in held} == {-1, 0, 1, 2}  # every box was held in the episode
+    np.testing.assert_array_equal(tcp_rotations(layout, batch), [tcp_rotation(layout, o) for o in batch])
+    rel = np.random.default_rng(0).uniform(-0.03, 0.03, (500, 3))
+    opening = np.random.default_rng(1).uniform(0.04, 0.06, 500)  # [m] around the 45 mm box
+    assert grasped(rel, opening).tolist() == [is_grasped(r, w) for r, w in zip(rel, opening, strict=True)]
+    assert 0 < grasped(rel, opening).sum() < 500
+
+
 @pytest.mark.parametrize("env_id", ["GantryRackRetrieve-v1", "GantryRackStore-v1"])
 def test_rack_frame_features_are_the_scene_in_the_racks_frame(env_id: str) -> None:
     """train.features.RackFrameFeatures: SB3's flattened observation, then the tcp, box and goal relative to the

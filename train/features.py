@@ -184,8 +184,75 @@ class RackFrameFeatures(CombinedExtractor):  # type: ignore[misc]
         return {f"{f}_start": obs_layout[f].start for f in fields}
 
 
+class StackPhaseFeatures(BoxYawFeatures):  # type: ignore[misc]
+    """:class:`BoxYawFeatures` (its second form) plus where the stacking stands, from the task's own rule
+    (``gantry_env.envs.tasks.stack.stack_phases``: the grasp test, the stacked test): 4 n + 9 numbers.
+
+    For each box k: held (0/1), the next to go for (0/1), stacked (0/1); and for the box acted on (the
+    one held, else the next): where the tcp is to bring it or go to (held: the box's release place
+    minus the box's offset from the tcp; else the box) minus the tcp and minus the tcp of the servo
+    targets (world, [m]), and the box minus the tcp in the tcp frame (the grasp test's frame); zeros
+    where every box is stacked. ``n_boxes``: the task's; the observation layout is the stack task's.
+    """
+
+    def __init__(self, observation_space: gym.spaces.Dict, n_boxes: int, **box_yaw: Any) -> None:
+        super().__init__(observation_space, **box_yaw)
+        from gantry_env.envs.robot import robot_obs
+        from gantry_env.envs.tasks.stack import stack_fields
+
+        if self.q_ref_start is None:
+            raise ValueError("stack_phase needs q_ref_start (box_yaw's second form)")
+        self.n_boxes = int(n_boxes)
+        self.layout = robot_obs(1) + stack_fields(self.n_boxes)
+        if self.layout.size != int(np.prod(observation_space["observation"].shape)):
+            raise ValueError(f"stack_phase: the observation is not the {self.n_boxes}-box stack task's")
+        self._features_dim += 3 * self.n_boxes + 9
+
+    def forward(self, observations: dict[str, th.Tensor]) -> th.Tensor:
+        from gantry_env.envs.robot import tcp_rotations
+        from gantry_env.envs.tasks.stack import box_name, release_place, stack_phases, stack_targets
+
+        o_t = observations["observation"]
+        o = o_t.detach().cpu().numpy().astype(np.float64)  # (B, obs) the task's rule is numpy
+        L, n, B = self.layout, self.n_boxes, len(o)
+        held, nxt, stacked = stack_phases(L, o)
+        rows = np.arange(B)
+        boxes = np.stack([L.get(o, f"{box_name(k)}_pos") for k in range(n)], axis=1)  # (B, n, 3)
+        rels = np.stack([L.get(o, f"{box_name(k)}_rel_tcp") for k in range(n)], axis=1)  # (B, n, 3) box - tcp
+        places = stack_targets(L.get(o, "target_pos"), n).reshape(B, n, 3)
+        tcp = L.get(o, "tcp_pos")
+        act = np.where(held >= 0, held, nxt)  # (B,) the box acted on, -1: none
+        some = act >= 0
+        a = np.maximum(act, 0)
+        target = boxes[rows, a].copy()  # going for a box: the box
+        for k in range(n):  # holding box k: its release place, less its offset from the tcp
+            h = held == k
+            if h.any():
+                target[h] = release_place(places[h], boxes[h], k) - rels[h, k]
+        R = tcp_rotations(L, o)  # (B, 3, 3)
+        rel_tcp = np.einsum("bji,bj->bi", R, rels[rows, a])
+        ref = fk(L.get(o, "q_ref"))[:, :3, 3]
+        vectors = np.concatenate([target - tcp, target - ref, rel_tcp], axis=1) * some[:, None]
+        onehots = [held[:, None] == np.arange(n), nxt[:, None] == np.arange(n), stacked]
+        extra = np.concatenate([*onehots, vectors], axis=1)
+        return th.cat([super().forward(observations), th.as_tensor(extra, dtype=o_t.dtype, device=o_t.device)], dim=1)
+
+    @staticmethod
+    def layout_kwargs(obs_layout: Any) -> dict[str, Any]:
+        from gantry_env.envs.tasks.stack import n_boxes_of
+
+        n = n_boxes_of(obs_layout)
+        if n < 2 or "target_pos" not in obs_layout:
+            raise ValueError("stack_phase needs the stack task's observation (boxes object, object_1, ...; target_pos)")
+        return {**BoxYawFeatures.layout_kwargs(obs_layout), "n_boxes": n}
+
+
 #: ``features_extractor_class`` names the YAML may use
-EXTRACTORS: dict[str, type] = {"box_yaw": BoxYawFeatures, "rack_frame": RackFrameFeatures}
+EXTRACTORS: dict[str, type] = {
+    "box_yaw": BoxYawFeatures,
+    "rack_frame": RackFrameFeatures,
+    "stack_phase": StackPhaseFeatures,
+}
 
 
 def extractor_kwargs(name: str, obs_layout: Any) -> dict[str, Any]:

@@ -133,6 +133,14 @@ def tcp_rotation(layout: ObsLayout, obs: FloatArray) -> FloatArray:
     )
 
 
+def tcp_rotations(layout: ObsLayout, obs: FloatArray) -> FloatArray:
+    """(..., 3, 3) R_world_tcp of a batch of observation vectors (..., size) of a v1 ``layout``: its
+    ``tcp_rot`` field (columns x and y) and z = x cross y; :func:`tcp_rotation` of each row."""
+    rot = layout.get(obs, "tcp_rot")
+    x, y = rot[..., :3], rot[..., 3:6]
+    return np.stack([x, y, np.cross(x, y)], axis=-1)
+
+
 def down_at_yaw(yaw: float) -> FloatArray:
     """(3, 3) R_world_tcp of the gripper pointing down, turned by ``yaw`` [rad] about the vertical."""
     return rot_z(yaw) @ R_WORLD_TCP_DOWN

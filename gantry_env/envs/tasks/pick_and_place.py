@@ -120,16 +120,21 @@ def quat_from_yaw(yaw: float) -> FloatArray:
     return np.array([math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)])
 
 
-def is_grasped(rel_tcp: FloatArray, opening: float) -> bool:
+def grasped(rel_tcp: FloatArray, opening: Any) -> np.ndarray:
     """The one grasp test: the box sits between the fingertip pads and they close on it.
 
-    ``rel_tcp`` (3,) box centre minus tcp [m] in the tcp frame (the pads close along its y axis),
-    ``opening`` distance between the pads [m]; both come from the observation (:func:`grasp_from_obs`),
-    so the reward, the info and the scripted policy all use this test, at any gripper yaw.
+    ``rel_tcp`` (..., 3) box centre minus tcp [m] in the tcp frame (the pads close along its y axis),
+    ``opening`` (...) distance between the pads [m]; both come from the observation (:func:`grasp_from_obs`),
+    so the reward, the info, the scripted policy and the learned policies' features all use this test,
+    at any gripper yaw. Returns (...) bool.
     """
-    return bool(
-        abs(rel_tcp[0]) < 0.015 and abs(rel_tcp[1]) < 0.015 and abs(rel_tcp[2]) < 0.02 and opening < 2 * H + 0.003
-    )
+    r = np.abs(rel_tcp)
+    return (r[..., 0] < 0.015) & (r[..., 1] < 0.015) & (r[..., 2] < 0.02) & (np.asarray(opening) < 2 * H + 0.003)
+
+
+def is_grasped(rel_tcp: FloatArray, opening: float) -> bool:
+    """:func:`grasped` of one box: ``rel_tcp`` (3,), ``opening`` a number."""
+    return bool(grasped(rel_tcp, opening))
 
 
 def grasp_from_obs(layout: ObsLayout, obs: FloatArray) -> bool:

@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from gantry_env.envs.observation import ObsField, ObsLayout
-from gantry_env.envs.robot import ROBOT_OBS_V1, WORLD_BOUND, gripper_yaw, robot_obs, tcp_rotation
+from gantry_env.envs.robot import ROBOT_OBS_V1, WORLD_BOUND, gripper_yaw, robot_obs, tcp_rotation, tcp_rotations
 from gantry_env.envs.tasks.base import FloatArray, Task, info_column
 from gantry_env.envs.tasks.pick_and_place import (
     FLOOR_HIGH,
@@ -24,6 +24,7 @@ from gantry_env.envs.tasks.pick_and_place import (
     ScriptedPickAndPlace,
     add_box,
     box_yaw,
+    grasped,
     is_grasped,
     quat_from_yaw,
 )
@@ -50,8 +51,11 @@ def box_name(k: int) -> str:
 
 
 def stack_targets(target: FloatArray, n: int) -> FloatArray:
-    """(3 n,) centres [m] of the n boxes stacked on the footprint ``target`` (3,), box 0 at the bottom."""
-    return np.concatenate([[target[0], target[1], (2 * k + 1) * H] for k in range(n)])
+    """(..., 3 n) centres [m] of the n boxes stacked on the footprint ``target`` (..., 3), box 0 at the bottom."""
+    t = np.asarray(target, dtype=np.float64)
+    return np.concatenate(
+        [np.stack([t[..., 0], t[..., 1], np.full(t.shape[:-1], (2 * k + 1) * H)], axis=-1) for k in range(n)], axis=-1
+    )
 
 
 # --- observation ---------------------------------------------------------------------------------
@@ -90,6 +94,14 @@ def grasped_box(layout: ObsLayout, obs: FloatArray, k: int) -> bool:
     return is_grasped(rel_tcp, float(layout.get(obs, "gripper_opening")[0]))
 
 
+def grasped_boxes(layout: ObsLayout, obs: FloatArray) -> np.ndarray:
+    """(B, n) :func:`grasped` of every box of a batch of observation vectors (B, size) of ``layout``."""
+    R = tcp_rotations(layout, obs)  # (B, 3, 3)
+    opening = layout.get(obs, "gripper_opening")[:, 0]
+    rels = [layout.get(obs, f"{box_name(k)}_rel_tcp") for k in range(n_boxes_of(layout))]
+    return np.stack([grasped(np.einsum("bji,bj->bi", R, rel), opening) for rel in rels], axis=1)
+
+
 # --- scripted policy -----------------------------------------------------------------------------
 APPROACH_HEIGHT = 0.09  # [m] tcp height above a box before descending onto it
 CARRY_HEIGHT = 0.10  # [m] lowest box-centre height while carrying (clears the boxes on the floor)
@@ -98,6 +110,40 @@ TRAVEL_CLEARANCE = 0.06  # [m] open gripper's tcp at least this far above the hi
 NEAR = 0.03  # [m] horizontal distance under which the gripper lines up without going higher
 FUNNEL_YAW = 0.1  # [m/rad] a yaw error counts as this much horizontal misalignment in the funnel (gate)
 DONE_TOLERANCE = 0.022  # [m] a released box this close to its place in the stack counts as stacked
+
+
+def release_place(places: FloatArray, boxes: FloatArray, k: int) -> FloatArray:
+    """(..., 3) where box ``k`` is released: over the footprint (``places`` (..., n, 3), its stack targets),
+    resting on box k-1 as it stands (``boxes`` (..., n, 3), their centres) [m]."""
+    p = np.array(places[..., k, :], dtype=np.float64)
+    if k > 0:
+        p[..., 2] = boxes[..., k - 1, 2] + 2 * H
+    return p
+
+
+def stack_phase(layout: ObsLayout, obs: FloatArray) -> tuple[int | None, int | None, list[bool]]:
+    """What an observation vector of ``layout`` says of the stacking: (the box held or None, the box to
+    go for next (the lowest not yet stacked) or None, whether each box is stacked: released within
+    ``DONE_TOLERANCE`` of its place). The scripted policy's decisions start from it."""
+    held, nxt, stacked = stack_phases(layout, np.asarray(obs)[None])
+    h, j = int(held[0]), int(nxt[0])
+    return (h if h >= 0 else None), (j if j >= 0 else None), [bool(v) for v in stacked[0]]
+
+
+def stack_phases(layout: ObsLayout, obs: FloatArray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`stack_phase` of a batch of observation vectors (B, size): the box held (B,) and the box to
+    go for next (B,) (-1: none), and whether each box is stacked (B, n)."""
+    n = n_boxes_of(layout)
+    target = layout.get(obs, "target_pos")  # (B, 3)
+    places = stack_targets(target, n).reshape(len(target), n, 3)
+    boxes = np.stack([layout.get(obs, f"{box_name(k)}_pos") for k in range(n)], axis=1)  # (B, n, 3)
+    g = grasped_boxes(layout, obs)  # (B, n)
+    any_held = g.any(axis=1)
+    held = np.where(any_held, g.argmax(axis=1), -1)  # the first box held
+    stacked = (np.linalg.norm(boxes - places, axis=2) < DONE_TOLERANCE) & (held[:, None] != np.arange(n))
+    done_so_far = np.cumprod(stacked, axis=1).astype(bool)  # (B, n) boxes 0..k all stacked
+    nxt = np.where(done_so_far.all(axis=1), -1, (~done_so_far).argmax(axis=1))
+    return held, nxt, stacked
 
 
 def _quarter(angle: float) -> float:
@@ -134,21 +180,14 @@ class ScriptedStack(ScriptedPolicy):
         n = n_boxes_of(L)
         boxes = np.array([L.get(o, f"{box_name(k)}_pos") for k in range(n)])  # (n, 3)
         yaws = [box_yaw(L.get(o, f"{box_name(k)}_quat")) for k in range(n)]
-        target = L.get(o, "target_pos")
-        places = stack_targets(target, n).reshape(n, 3)
-        held = next((k for k in range(n) if grasped_box(L, o, k)), None)
-        stacked = [float(np.linalg.norm(boxes[k] - places[k])) < DONE_TOLERANCE and held != k for k in range(n)]
-        nxt = next((k for k in range(n) if not all(stacked[: k + 1])), None)
+        places = stack_targets(L.get(o, "target_pos"), n).reshape(n, 3)
+        held, nxt, _ = stack_phase(L, o)
         state = {"o": o, "n": n, "boxes": boxes, "yaws": yaws, "places": places, "held": held, "next": nxt}
         self._memo = (key, state)
         return state
 
     def _place(self, s: dict[str, Any], k: int) -> FloatArray:
-        """(3,) where box k is released: over the footprint, resting on box k-1 as it stands."""
-        p = s["places"][k].copy()
-        if k > 0:
-            p[2] = s["boxes"][k - 1][2] + 2 * H
-        return p
+        return release_place(s["places"], s["boxes"], k)
 
     def plan(self, obs: dict[str, FloatArray]) -> tuple[FloatArray, float]:
         s = self._state(obs)
