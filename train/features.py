@@ -18,7 +18,12 @@ and the gripper's orientation, all in the rack's frame (axes: into the open face
 and cos and sin of 4 (box yaw - rack yaw), and the slot, the box and the goal relative to the tcp of the
 servo targets.
 
-Both take the tcp of the servo targets, ``fk(q_ref)``, from gantry_env's analytic kinematics: the
+``stack_phase``: the stack teacher's decisions switch on which box is held and which is next, by the
+task's own grasp and stacked tests, with millimetres between them; :class:`StackPhaseFeatures` adds
+those (from ``gantry_env.envs.tasks.stack.stack_phases``) and, for the box acted on, where the tcp is to
+go and the box in the tcp frame.
+
+All take the tcp of the servo targets, ``fk(q_ref)``, from gantry_env's analytic kinematics: the
 teacher's ``ee`` action is the step from there to its waypoint, and the measured tcp lags it (in the
 experts' stack and rack episodes by 12 mm at the median, 37-71 mm at the 90th percentile), more than
 the millimetres between the teacher's decisions.
