@@ -44,8 +44,9 @@ GantryStack-v1: &stack
   env_kwargs: {control_type: ee}
   # + quarter-turn yaw features of the boxes (train/features.py): the teacher's yaw command is a
   # 90-degree sawtooth of each box's yaw that the plain MLP did not learn (runs/stack_sac_dagger_try1);
-  # since try 4 they also hold the positions relative to the servo targets' tcp
-  policy_kwargs: {net_arch: [256, 256, 256], features_extractor_class: box_yaw}
+  # since try 5 they also hold the positions relative to the servo targets' tcp, and since
+  # runs/stack_sac_dagger_phase the stacking's phase by the task's rules (stack_phase; box_yaw: best 0.18)
+  policy_kwargs: {net_arch: [256, 256, 256], features_extractor_class: stack_phase}
   n_envs: 4
   buffer_size: 500000
   learning_starts: 4000  # > 4 worlds x the 600-step episode limit (HER samples whole episodes)
