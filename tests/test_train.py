@@ -126,6 +126,51 @@ def test_train_save_load_resume(tmp_path: Path, algo: str, env_id: str, monkeypa
         assert 500 <= n2 < 500 + PPO_ROLLOUT
 
 
+def test_a_resumed_dagger_run_keeps_the_best_iterate_from_before_the_interruption(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Interrupted after DAgger iteration 0 (validation 0.9, the best), resumed: iteration 1 (0.5) and the final
+    fit (0.4) are worse, so policy.zip holds iteration 0's weights and policy.json names its validation."""
+    from train import teacher
+
+    out = tmp_path / "d"
+    rates = {"bc": 0.2, "dagger0": 0.9, "dagger1": 0.5, "final_fit": 0.4}
+    phases = iter(rates)
+    real_evaluate = T.evaluate
+
+    def scripted_evaluate(model: object, env_id: str, env_kwargs: dict, n: int, seed0: int) -> dict:
+        res = real_evaluate(model, env_id, env_kwargs, n, seed0)
+        if seed0 == T.VALIDATION_SEED0:  # the validation evaluations, in order: the rates above
+            res["success_rate"] = rates[next(phases)]
+        return res
+
+    monkeypatch.setattr(T, "evaluate", scripted_evaluate)
+    real_rollout = teacher.rollout
+    calls = [0]
+
+    def interrupted_rollout(*args: object, **kwargs: object) -> object:
+        calls[0] += 1
+        if calls[0] == 3:  # demonstrations, DAgger iteration 0, then the interruption
+            raise KeyboardInterrupt
+        return real_rollout(*args, **kwargs)
+
+    monkeypatch.setattr(teacher, "rollout", interrupted_rollout)
+    argv = _args("sac", "GantryReach-v0", 900, out, "--teacher", "dagger", "--no-finetune", *TEACHER_TINY)
+    argv += ["--teacher-opt", "dagger_iterations=2", "--teacher-opt", "final_updates=10"]
+    with pytest.raises(KeyboardInterrupt):
+        T.main(argv)
+    best0 = tmp_path / "best_after_dagger0.zip"
+    shutil.copy(out / "checkpoints" / "best_model.zip", best0)
+    assert T.main([*argv, "--resume"]) == 0
+    assert next(phases, None) is None  # dagger1 and the final fit were validated after the resume
+    meta = json.loads((out / "policy.json").read_text())
+    assert meta["final_validation"]["phase"] == "dagger0" and meta["final_validation"]["success_rate"] == 0.9
+    kept, _ = sb3io.load_sb3_model(out / "policy.zip", "sac")
+    want, _ = sb3io.load_sb3_model(best0, "sac")
+    for k, v in want.policy.state_dict().items():
+        np.testing.assert_array_equal(kept.policy.state_dict()[k].numpy(), v.numpy(), err_msg=k)
+
+
 @pytest.mark.parametrize("mode", ["demos", "bc", "dagger"])
 def test_teacher_tiny_budget(tmp_path: Path, mode: str) -> None:
     out = tmp_path / mode

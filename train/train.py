@@ -278,8 +278,11 @@ class Run:
         if args.resume and (self.out / "curve.json").exists():
             self.curve = json.loads((self.out / "curve.json").read_text())
         self.t0 = time.time() - float(self.state.get("wall_s", 0.0))
-        #: (validation success, policy state_dict, env steps) of the best teacher-phase policy so far
+        #: (validation success, policy state_dict, env steps) of the best teacher-phase policy so far; a resumed
+        #: run starts from the checkpoint's best (its weights, in best_model.zip, are read when needed)
         self.best: tuple[float, Any, int] = (-1.0, None, 0)
+        if args.resume and self.state.get("best"):
+            self.best = (float(self.state["best"]["success_rate"]), None, int(self.state["best"]["env_steps"]))
         #: the validation row of the weights that end up in policy.zip (see :meth:`finish`)
         self.final_validation: dict[str, Any] | None = None
         #: what --teacher dataset:NAME read (id, episodes, steps)
