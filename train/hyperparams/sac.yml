@@ -74,7 +74,8 @@ GantryRackRetrieve-v1: &rack
   policy_kwargs: {net_arch: [256, 256, 256], features_extractor_class: rack_frame}
   # the teacher's share of the rollouts decays slowly (0.5 x 0.8^i): with 0.5^i the student took over
   # too soon, its rollouts failed and validation fell from 0.16 to 0.01 (runs/rack_sac_dagger_try1)
-  teacher: {demo_episodes: 200, hold_steps: 100, bc_updates: 6000, dagger_iterations: 12, dagger_episodes: 80,
+  # 18 iterations: held-out 0.960 (runs/rack_sac_dagger_ref; with 12, 0.855)
+  teacher: {demo_episodes: 200, hold_steps: 100, bc_updates: 6000, dagger_iterations: 18, dagger_episodes: 80,
             dagger_updates: 5000, bc_batch_size: 512, final_updates: 10000, dagger_beta_decay: 0.8}
 
 GantryRackRetrieveDense-v1:
