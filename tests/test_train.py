@@ -20,6 +20,7 @@ import sb3_contrib  # noqa: F401  (TQC)
 import stable_baselines3  # noqa: F401
 from stable_baselines3.common.save_util import load_from_pkl
 
+import gantry_env
 from gantry_env.evaluation import evaluate_policy
 from train import sb3io
 from train import train as T
@@ -280,6 +281,12 @@ def test_compare_writes_table_chart_curves(tmp_path: Path) -> None:
     assert [r["policy"] for r in rows] == ["scripted IK", "reach_tiny"]
     assert rows[0]["success_rate"] == 1.0  # the scripted controller solves reach
     assert "| GantryReach-v0 | reach_tiny | 1 |" in (out / "comparison.md").read_text()
+    import mujoco
+
+    # the releases the numbers were measured on, in the results and in the policy's own record
+    versions = json.loads((out / "t.json").read_text())["versions"]
+    assert versions["mujoco"] == mujoco.__version__ and versions["gantry-env"] == gantry_env.__version__
+    assert json.loads((runs / "reach_tiny" / "policy.json").read_text())["versions"] == versions
     for png in ("success.png", "curves.png"):
         assert (out / png).read_bytes()[:4] == b"\x89PNG"
 

@@ -31,7 +31,7 @@ import numpy as np
 
 from gantry_env.evaluation import evaluate_policy
 from gantry_env.fileio import savefig_atomic, write_atomic, write_json_atomic
-from train.sb3io import load_sb3_model
+from train.sb3io import load_sb3_model, software_versions
 
 ROOT = Path(__file__).resolve().parents[1]
 SEED_SUFFIX = re.compile(r"^(?P<name>.+)_s(?P<seed>\d+)$")  # runs NAME_s0, NAME_s1, ...: one row NAME
@@ -305,7 +305,12 @@ def main(argv: list[str] | None = None) -> int:
     bar_chart(rows, out / "success.png")
     extra = [x for x in runs_dir.iterdir() if x.is_dir() and (not args.only or x.name in args.only)]
     curves(runs, out / "curves.png", extra_dirs=extra)
-    results = {"episodes": args.episodes, "seeds": [args.seed, args.seed + args.episodes - 1], "rows": rows}
+    results = {
+        "episodes": args.episodes,
+        "seeds": [args.seed, args.seed + args.episodes - 1],
+        "versions": software_versions(),
+        "rows": rows,
+    }
     write_json_atomic(args.results, results)
     print(md)
     return 0

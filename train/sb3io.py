@@ -42,6 +42,25 @@ LOAD_OVERRIDES: dict[str, Any] = {
 }
 
 
+#: the packages whose releases a measured result depends on (the simulator's last bits, the networks)
+VERSIONED_PACKAGES = ("gantry-env", "mujoco", "numpy", "gymnasium", "torch", "stable-baselines3", "sb3-contrib")
+
+
+def software_versions() -> dict[str, str | None]:
+    """The installed release of each of VERSIONED_PACKAGES (None: not installed) and Python's, as result files
+    record them: a MuJoCo release moves learned policies' success rates by a few episodes (README)."""
+    import platform
+    from importlib import metadata
+
+    out: dict[str, str | None] = {"python": platform.python_version()}
+    for name in VERSIONED_PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
 def algo_class(name: str) -> type:
     """The SB3 class of algorithm ``name`` (one of :data:`ALGORITHMS`)."""
     if name not in ALGORITHMS:

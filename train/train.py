@@ -45,7 +45,7 @@ import gantry_env  # registers the ids (and picks the headless GL backend before
 from gantry_env.envs.robot import ROBOT_VERSIONS, control_types
 from gantry_env.errors import GantryError
 from gantry_env.fileio import atomic_path, write_json_atomic
-from train.sb3io import ALGORITHMS, load_sb3_model
+from train.sb3io import ALGORITHMS, load_sb3_model, software_versions
 from train.sb3io import algo_class as _sb3_class
 
 HP_DIR = Path(__file__).parent / "hyperparams"
@@ -642,6 +642,7 @@ class Run:
             "evaluation": {"seeds": [TEST_SEED0, TEST_SEED0 + self.args.test_episodes - 1], **test},
             "last_validation": last,
             "final_validation": self.final_validation or last,
+            "versions": software_versions(),
         }
         write_json_atomic(self.out / "policy.json", meta)
         print(
