@@ -8,7 +8,7 @@ Box 0 goes at the bottom, on the target footprint; box k on box k-1. v1 only (co
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import mujoco
@@ -121,29 +121,37 @@ def release_place(places: FloatArray, boxes: FloatArray, k: int) -> FloatArray:
     return p
 
 
+def phase_rule(grasps: Sequence[bool], near: Sequence[bool]) -> tuple[int | None, int | None, list[bool]]:
+    """The stacking's phase from each box's grasp test and whether it lies within ``DONE_TOLERANCE`` of its
+    place: (the box held (the first grasped) or None, the box to go for next (the lowest not yet stacked)
+    or None, whether each box is stacked (near its place and not held))."""
+    n = len(near)
+    held = next((k for k in range(n) if grasps[k]), None)
+    stacked = [bool(near[k]) and held != k for k in range(n)]
+    nxt = next((k for k in range(n) if not all(stacked[: k + 1])), None)
+    return held, nxt, stacked
+
+
 def stack_phase(layout: ObsLayout, obs: FloatArray) -> tuple[int | None, int | None, list[bool]]:
-    """What an observation vector of ``layout`` says of the stacking: (the box held or None, the box to
-    go for next (the lowest not yet stacked) or None, whether each box is stacked: released within
-    ``DONE_TOLERANCE`` of its place). The scripted policy's decisions start from it."""
-    held, nxt, stacked = stack_phases(layout, np.asarray(obs)[None])
-    h, j = int(held[0]), int(nxt[0])
-    return (h if h >= 0 else None), (j if j >= 0 else None), [bool(v) for v in stacked[0]]
+    """:func:`phase_rule` of an observation vector of ``layout``: the scripted policy's decisions start from it."""
+    n = n_boxes_of(layout)
+    places = stack_targets(layout.get(obs, "target_pos"), n).reshape(n, 3)
+    grasps = [grasped_box(layout, obs, k) for k in range(n)]
+    near = [float(np.linalg.norm(layout.get(obs, f"{box_name(k)}_pos") - places[k])) < DONE_TOLERANCE for k in range(n)]
+    return phase_rule(grasps, near)
 
 
 def stack_phases(layout: ObsLayout, obs: FloatArray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`stack_phase` of a batch of observation vectors (B, size): the box held (B,) and the box to
-    go for next (B,) (-1: none), and whether each box is stacked (B, n)."""
+    """:func:`stack_phase` of a batch of observation vectors (B, size), the geometry batched: the box held
+    (B,) and the box to go for next (B,) (-1: none), and whether each box is stacked (B, n)."""
     n = n_boxes_of(layout)
-    target = layout.get(obs, "target_pos")  # (B, 3)
-    places = stack_targets(target, n).reshape(len(target), n, 3)
+    places = stack_targets(layout.get(obs, "target_pos"), n).reshape(len(obs), n, 3)
     boxes = np.stack([layout.get(obs, f"{box_name(k)}_pos") for k in range(n)], axis=1)  # (B, n, 3)
-    g = grasped_boxes(layout, obs)  # (B, n)
-    any_held = g.any(axis=1)
-    held = np.where(any_held, g.argmax(axis=1), -1)  # the first box held
-    stacked = (np.linalg.norm(boxes - places, axis=2) < DONE_TOLERANCE) & (held[:, None] != np.arange(n))
-    done_so_far = np.cumprod(stacked, axis=1).astype(bool)  # (B, n) boxes 0..k all stacked
-    nxt = np.where(done_so_far.all(axis=1), -1, (~done_so_far).argmax(axis=1))
-    return held, nxt, stacked
+    near = np.linalg.norm(boxes - places, axis=2) < DONE_TOLERANCE  # (B, n)
+    phases = [phase_rule(g, r) for g, r in zip(grasped_boxes(layout, obs).tolist(), near.tolist(), strict=True)]
+    held = np.array([-1 if h is None else h for h, _, _ in phases], dtype=np.int64)
+    nxt = np.array([-1 if j is None else j for _, j, _ in phases], dtype=np.int64)
+    return held, nxt, np.array([s for _, _, s in phases], dtype=bool).reshape(len(obs), n)
 
 
 def _quarter(angle: float) -> float:
