@@ -615,3 +615,27 @@ def test_compare_curves_plot_runs_still_going_under_their_env_only(tmp_path: Pat
         assert compare.main(argv) == 0
         assert compare.main([*argv, "--only", "reach_tiny"]) == 0
     assert seen == [["going", "lost", "reach_tiny"], ["reach_tiny"]]
+
+
+def test_max_minutes_ends_the_rl_phase_on_the_wall_clock(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """--max-minutes: the run stops at the first step past its wall-clock budget, saves and evaluates what it
+    has, and says in policy.json what stopped it; without it the same run takes its whole step budget."""
+    steps = _count_training_steps(monkeypatch)
+    monkeypatch.setattr(T.Run, "wall", lambda self: float(steps[0]))  # a training step: one simulated second
+    out = tmp_path / "run"
+    assert T.main(_args("sac", "GantryReach-v0", 300, out, "--max-minutes", "2")) == 0  # 120 simulated s
+    meta = json.loads((out / "policy.json").read_text())
+    assert meta["stopped_by"] == "max_minutes" and meta["max_minutes"] == 2.0
+    assert meta["env_steps_used"] == steps[0] == 120
+    assert (out / "policy.zip").exists()
+    steps[0] = 0
+    assert T.main(_args("sac", "GantryReach-v0", 300, tmp_path / "whole")) == 0
+    whole = json.loads((tmp_path / "whole" / "policy.json").read_text())
+    assert whole["stopped_by"] == "timesteps" and whole["env_steps_used"] == steps[0] == 300
+
+
+@pytest.mark.parametrize("bad", ["0", "-1"])
+def test_max_minutes_must_be_positive(tmp_path: Path, bad: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert T.main(_args("sac", "GantryReach-v0", 300, tmp_path / "run", "--max-minutes", bad)) == 2
+    assert "--max-minutes must be a positive number" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()

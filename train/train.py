@@ -198,8 +198,18 @@ def make_callbacks(run: Run) -> list[Any]:
                 run.checkpoint(self.model, phase="rl")
             return True
 
+    class WallBudget(BaseCallback):
+        """``--max-minutes``: ends the RL phase once the run's wall clock (all sessions of it) passes the budget."""
+
+        def _on_step(self) -> bool:
+            if run.args.max_minutes is not None and run.wall() >= 60.0 * run.args.max_minutes:
+                run.state["stopped_by"] = "max_minutes"
+                return False
+            return True
+
     every = max(1, run.args.checkpoint_freq // max(1, run.n_envs))
-    return [SuccessEval(), AtomicCheckpoint(save_freq=every, save_path=str(run.ckpt_dir), save_replay_buffer=True)]
+    checkpoint = AtomicCheckpoint(save_freq=every, save_path=str(run.ckpt_dir), save_replay_buffer=True)
+    return [SuccessEval(), checkpoint, WallBudget()]
 
 
 # --- the run ------------------------------------------------------------------------------------
@@ -241,6 +251,8 @@ class Run:
             )
         if args.timesteps <= 0:
             raise TrainError(f"--timesteps must be positive; got {args.timesteps}")
+        if args.max_minutes is not None and not args.max_minutes > 0:
+            raise TrainError(f"--max-minutes must be a positive number of minutes; got {args.max_minutes}")
         self.env_kwargs = dict(self.hp.pop("env_kwargs", None) or {})
         if args.control_type:
             self.env_kwargs["control_type"] = args.control_type
@@ -592,6 +604,7 @@ class Run:
         if remaining > 0 and not (self.clones and self.args.no_finetune):
             if not self.curve:
                 self.log_eval(model, "init")
+            self.state.pop("stopped_by", None)  # this session's budgets decide
             model.learn(
                 total_timesteps=remaining,
                 callback=make_callbacks(self),
@@ -636,6 +649,8 @@ class Run:
             "seed": self.args.seed,
             "budget_env_steps": self.args.timesteps,
             "env_steps_used": int(model.num_timesteps),
+            "max_minutes": self.args.max_minutes,
+            "stopped_by": self.state.get("stopped_by", "timesteps"),
             "teacher_env_steps": int(self.state.get("teacher_steps", 0)),
             "wall_s": round(self.wall(), 1),
             "hyperparams": {k: (v if not isinstance(v, type) else v.__name__) for k, v in self.hp.items()},
@@ -659,6 +674,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--env", required=True, help="a gantry env id (gantry_env.ENV_IDS)")
     p.add_argument("--timesteps", type=int, required=True, help="budget: every env step, teacher's included")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--max-minutes",
+        type=float,
+        default=None,
+        help="wall-clock budget: the RL phase stops when the run (resumed sessions included) has taken this long",
+    )
     p.add_argument("--out", required=True, help="run directory, e.g. runs/NAME")
     p.add_argument("--resume", action="store_true", help="continue from --out's checkpoint")
     p.add_argument(
