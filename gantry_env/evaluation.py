@@ -520,7 +520,7 @@ def _run_vector(
     env_id: str,
     control_type: str,
     policy: Any,
-    scripted: bool,
+    gates: Mapping[str, float] | None,
     episodes: int,
     seed: int,
     num_envs: int,
@@ -542,10 +542,10 @@ def _run_vector(
     )  # fmt: skip
     assert isinstance(venv, GantryVectorEnv)
     try:
-        if scripted:  # one per world: a scripted policy may keep per-episode state
+        if gates is not None:  # scripted: one per world (a scripted policy may keep per-episode state)
             from gantry_env.policies import make_scripted_policy
 
-            actors = [_Actor(make_scripted_policy(w)) for w in venv.envs]
+            actors = [_Actor(make_scripted_policy(w, **gates)) for w in venv.envs]
         else:  # called on each world's observation as one env calls it: a network's batched float32
             actors = [_Actor(policy) for _ in range(n)]  # forward pass differs in the last bits
         shape: tuple[int, ...] = tuple(venv.single_action_space.shape or ())
@@ -607,6 +607,7 @@ def evaluate_policy(
     policy_name: str | None = None,
     num_envs: int = 1,
     num_threads: int = 1,
+    gates: Mapping[str, float] | None = None,
 ) -> EvalResult:
     """Run ``episodes`` episodes of ``policy`` on ``env_id`` (episode i from ``reset(seed=seed + i)``).
 
@@ -623,8 +624,13 @@ def evaluate_policy(
     (e.g. ``reward_type``, ``distance_threshold``); ``max_episode_steps`` overrides the registered
     limit. ``control_type`` (default: ``env_kwargs["control_type"]`` if there, else the id's default) must
     agree with ``env_kwargs``'s. A model whose spaces do not fit the env raises GantryValueError
-    before any episode runs.
+    before any episode runs. ``gates`` (``"scripted"`` only): the scripted policy's gates other than its
+    defaults (``make_scripted_policy(env, **gates)``; an unknown name raises GantryValueError listing them),
+    named in the results' policy name.
     """
+    if gates and policy != "scripted":
+        raise GantryValueError(f"gates are the scripted policy's; got policy {describe_policy(policy)!r}")
+    gates = dict(gates or {})
     if not (isinstance(episodes, int | np.integer) and episodes >= 1):
         raise GantryValueError(f"episodes must be a positive integer; got {episodes!r}")
     for arg, v in (("num_envs", num_envs), ("num_threads", num_threads)):
@@ -645,6 +651,8 @@ def evaluate_policy(
     if not isinstance(video_camera, str):
         raise GantryValueError(f"video_camera must be a camera name (str); got {video_camera!r}")
     name = describe_policy(policy) if policy_name is None else str(policy_name)
+    if gates and policy_name is None:
+        name += " (" + ", ".join(f"{k}={v}" for k, v in gates.items()) + ")"
     env = make_env(
         env_id,
         control_type,
@@ -662,7 +670,7 @@ def evaluate_policy(
         if scripted:
             from gantry_env.policies import make_scripted_policy
 
-            policy = make_scripted_policy(env)
+            policy = make_scripted_policy(env, **gates)  # checks the names and values before any episode
         check_model_spaces(policy, env, name)
         actor = _Actor(policy)
         spec = env.spec
@@ -681,8 +689,8 @@ def evaluate_policy(
         t0 = time.perf_counter()
         if num_envs > 1:
             results = _run_vector(
-                env_id, control_type, policy, scripted, episodes, int(seed), num_envs, num_threads, video is not None,
-                frames, tcp, low, high,
+                env_id, control_type, policy, gates if scripted else None, episodes, int(seed), num_envs, num_threads,
+                video is not None, frames, tcp, low, high,
                 dict(env_kwargs, **({"max_episode_steps": int(max_episode_steps)} if max_episode_steps else {}),
                      **({"render_mode": "rgb_array", "width": int(video_size[0]), "height": int(video_size[1]),
                          "camera_name": video_camera} if video is not None else {})),

@@ -588,6 +588,10 @@ def _corrupt_zips(d: Path) -> dict[str, Path]:
         ("algo_conflict", "holds a PPO model, not TQC"),
         ("bad_video_size", "--video-size"),
         ("bad_camera", "unknown camera 'ceiling'; the model's cameras: "),
+        ("unknown_gate", "unknown gate(s) ['wobble'] of ScriptedReach"),
+        ("bad_gate", "--gate must be NAME=VALUE with a number"),
+        ("negative_gate", "must be a non-negative number"),
+        ("gate_of_a_model", "--gate is for --policy scripted"),
     ],
 )
 def test_cli_errors(case: str, message: str, models: dict[str, Path], tmp_path: Path, capsys) -> None:
@@ -621,6 +625,14 @@ def test_cli_errors(case: str, message: str, models: dict[str, Path], tmp_path: 
         args += ["--policy", "scripted", "--video-size", "big"]
     elif case == "bad_camera":
         args += ["--policy", "scripted", "--camera", "ceiling"]
+    elif case == "unknown_gate":
+        args += ["--policy", "scripted", "--gate", "wobble=1"]
+    elif case == "bad_gate":
+        args += ["--policy", "scripted", "--gate", "xy_align"]
+    elif case == "negative_gate":
+        args += ["--policy", "scripted", "--env", "GantryPickAndPlace-v0", "--gate", "xy_align=-0.1"]
+    elif case == "gate_of_a_model":
+        args += ["--policy", str(models["sac_joints"]), "--gate", "xy_align=0.02"]
     rc = cli.main(args)
     err = capsys.readouterr().err
     assert rc == 1
@@ -676,3 +688,33 @@ def test_vector_evaluation_of_a_model_and_its_video(models: dict[str, Path], tmp
     assert_seen_from(r.video, CAMERA_FOLLOW, reset_frames)
     with pytest.raises(GantryValueError, match="num_envs"):
         ev.evaluate_policy(REACH, "scripted", episodes=1, num_envs=0)
+
+
+@pytest.mark.parametrize("num_envs", [1, 2])
+def test_gates_reach_the_scripted_policy(num_envs: int, tmp_path: Path) -> None:
+    """gates= (and --gate) build the scripted policy with them, on one env and on the vector env: the
+    episodes are those of make_scripted_policy(env, **gates) stepped by hand, and differ from the defaults'."""
+    env_id, gates, seed = "GantryPickAndPlace-v0", {"xy_align": 0.02, "place_tolerance": 0.03}, 5
+    wide = ev.evaluate_policy(env_id, "scripted", episodes=2, seed=seed, gates=gates, num_envs=num_envs)
+    default = ev.evaluate_policy(env_id, "scripted", episodes=2, seed=seed, num_envs=num_envs)
+    env = gym.make(env_id)
+    policy = make_scripted_policy(env, **gates)
+    lengths = []
+    for i in range(2):
+        obs, _ = env.reset(seed=seed + i)
+        for t in range(env.spec.max_episode_steps):
+            obs, _, _, _, info = env.step(policy(obs))
+            if info["is_success"]:
+                break
+        lengths.append(t + 1)
+    env.close()
+    assert [e.steps_to_success for e in wide.episode_results] == lengths
+    assert [e.steps_to_success for e in default.episode_results] != lengths
+    assert wide.policy == "scripted (xy_align=0.02, place_tolerance=0.03)"
+    out = tmp_path / "r.json"
+    assert cli.main(["--env", env_id, "--policy", "scripted", "--episodes", "2", "--seed", str(seed), "--quiet",
+                     "--gate", "xy_align=0.02", "--gate", "place_tolerance=0.03", "--out", str(out)]) == 0  # fmt: skip
+    saved = json.loads(out.read_text())
+    assert [e["steps_to_success"] for e in saved["episode_results"]] == lengths
+    with pytest.raises(GantryValueError, match="gates are the scripted policy's"):
+        ev.evaluate_policy(env_id, lambda obs: np.zeros(4), episodes=1, gates=gates)

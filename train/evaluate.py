@@ -15,6 +15,7 @@ another one (``overview``: the fixed view of the whole gantry).
 Writes ``--out`` (JSON) and the Markdown table beside it (``.md``), both atomically, and prints the
 table. Bad input (unknown env id, missing or corrupt model, spaces that do not match the env, an
 unknown camera): one line on stderr, exit code 1 (2 for bad command-line syntax), no output file.
+``--gate NAME=VALUE`` (``--policy scripted``): a gate of the scripted policy other than its default.
 Headless rendering: ``import gantry_env`` picks the GL backend (:mod:`gantry_env.rendering`).
 """
 
@@ -65,6 +66,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--threads", type=int, default=1, help="threads stepping them (default 1; same results)")
     p.add_argument("--randomize", action="store_true", help="domain randomisation at its default ranges")
+    p.add_argument(
+        "--gate",
+        action="append",
+        metavar="NAME=VALUE",
+        help="--policy scripted: one of its gates other than the default, e.g. funnel=0.02 (repeatable)",
+    )
     p.add_argument("--out", default=None, metavar="FILE.json", help="results JSON (and FILE.md beside it)")
     p.add_argument("--no-episodes", action="store_true", help="leave the per-episode list out of the JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no table on stdout")
@@ -82,6 +89,22 @@ def _video_size(text: str) -> tuple[int, int]:
     if not (16 <= w <= 4096 and 16 <= h <= 4096):
         raise GantryValueError(f"--video-size must be within 16..4096 per side; got {text!r}")
     return w, h
+
+
+def _gates(items: Sequence[str]) -> dict[str, float]:
+    """``--gate NAME=VALUE`` items as {name: value} (the policy checks the names and the ranges)."""
+    from gantry_env.errors import GantryValueError
+
+    out: dict[str, float] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep or not name.strip():
+            raise GantryValueError(f"--gate must be NAME=VALUE with a number, e.g. funnel=0.02; got {item!r}")
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -117,6 +140,9 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None and Path(args.out).suffix.lower() == ".md":
         raise GantryValueError(f"--out is the JSON file (the .md goes beside it); got {args.out!r}")
     video_size = _video_size(args.video_size)
+    gates = _gates(args.gate or [])
+    if gates and args.policy != "scripted":
+        raise GantryValueError(f"--gate is for --policy scripted; got --policy {args.policy}")
     policy: Any = "scripted"
     name = "scripted"
     if path is not None:
@@ -138,6 +164,7 @@ def run(args: argparse.Namespace) -> int:
         policy_name=name,
         num_envs=args.num_envs,
         num_threads=args.threads,
+        gates=gates,
     )
     if args.out is not None:
         json_path, md_path = ev.write_results(result, args.out)
