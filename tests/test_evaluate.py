@@ -702,11 +702,11 @@ def test_gates_reach_the_scripted_policy(num_envs: int, tmp_path: Path) -> None:
     lengths = []
     for i in range(2):
         obs, _ = env.reset(seed=seed + i)
-        for t in range(env.spec.max_episode_steps):
+        steps, success = 0, False
+        while not success:
             obs, _, _, _, info = env.step(policy(obs))
-            if info["is_success"]:
-                break
-        lengths.append(t + 1)
+            steps, success = steps + 1, bool(info["is_success"])
+        lengths.append(steps)
     env.close()
     assert [e.steps_to_success for e in wide.episode_results] == lengths
     assert [e.steps_to_success for e in default.episode_results] != lengths
