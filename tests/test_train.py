@@ -243,6 +243,27 @@ def test_no_finetune_stops_after_teacher(tmp_path: Path) -> None:
         (["--algo", "ppo", "--env", "GantryReachDense-v0", "--env-threads", "0"], "--env-threads must be a positive"),
         (["--algo", "sac", "--env", "GantryStack-v1", "--teacher-opt", "gates={yaw: 0.1}"], "unknown gate(s) ['yaw']"),
         (["--algo", "sac", "--env", "GantryStack-v1", "--teacher-opt", "gates=0.1"], "gates must be a mapping"),
+        (
+            [
+                "--algo",
+                "sac",
+                "--env",
+                "GantryReach-v0",
+                "--teacher",
+                "bc",
+                "--teacher-opt",
+                "critic_warmup_rollouts=2",
+            ],
+            "critic_warmup_rollouts is for ppo",
+        ),
+        (
+            ["--algo", "ppo", "--env", "GantryReachDense-v0", "--teacher-opt", "critic_warmup_rollouts=-1"],
+            "critic_warmup_rollouts must be a non-negative integer",
+        ),
+        (
+            ["--algo", "ppo", "--env", "GantryReachDense-v0", "--teacher-opt", "critic_warmup_rollouts=1.5"],
+            "critic_warmup_rollouts must be a non-negative integer",
+        ),
     ],
 )
 def test_bad_input_one_line_error(tmp_path: Path, extra: list[str], message: str) -> None:
@@ -639,3 +660,44 @@ def test_max_minutes_must_be_positive(tmp_path: Path, bad: str, capsys: pytest.C
     assert T.main(_args("sac", "GantryReach-v0", 300, tmp_path / "run", "--max-minutes", bad)) == 2
     assert "--max-minutes must be a positive number" in capsys.readouterr().err
     assert not (tmp_path / "run").exists()
+
+
+def test_critic_warm_up_fits_the_value_function_and_leaves_the_actor(monkeypatch: pytest.MonkeyPatch) -> None:
+    """warm_up_critic: its rollouts count as env steps, the value function moves towards each rollout's
+    returns (the loss of its last pass below its first's), and the actor's parameters and log std are unchanged."""
+    import torch as th
+    from stable_baselines3 import PPO
+
+    from gantry_env.sb3 import GantrySB3VecEnv
+    from train import teacher
+
+    venv = GantrySB3VecEnv("GantryReachDense-v0", num_envs=2)
+    model = PPO("MultiInputPolicy", venv, n_steps=64, batch_size=32, n_epochs=4, seed=0, device="cpu",
+                policy_kwargs={"net_arch": [16]})  # fmt: skip
+    critic = {id(q) for q in teacher.critic_parameters(model)}
+    actor_before = [q.detach().clone() for q in model.policy.parameters() if id(q) not in critic]
+    critic_before = [q.detach().clone() for q in teacher.critic_parameters(model)]
+    losses = teacher.warm_up_critic(model, rollouts=3)
+    assert model.num_timesteps == 3 * 64 * 2 and len(losses) == 3
+    assert all(last < first for first, last in losses)  # each rollout's passes fit its returns
+    actor_after = [q.detach() for q in model.policy.parameters() if id(q) not in critic]
+    assert all(th.equal(a, b) for a, b in zip(actor_before, actor_after, strict=True))
+    critic_after = [q.detach() for q in teacher.critic_parameters(model)]
+    assert any(not th.equal(a, b) for a, b in zip(critic_before, critic_after, strict=True))
+    model.learn(64 * 2, reset_num_timesteps=False)  # PPO goes on from there
+    assert model.num_timesteps == 4 * 64 * 2
+    with pytest.raises(ValueError, match="on-policy"):
+        teacher.warm_up_critic(object(), rollouts=1)
+    venv.close()
+
+
+def test_bc_then_ppo_with_a_critic_warm_up_counts_its_steps(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    args = _args("ppo", "GantryReachDense-v0", 1200, out, "--teacher", "bc", *TEACHER_TINY,
+                 "--teacher-opt", "critic_warmup_rollouts=2")  # fmt: skip
+    assert T.main(args) == 0
+    meta = json.loads((out / "policy.json").read_text())
+    state = json.loads((out / "checkpoints" / "state.json").read_text())
+    assert state["critic_warmup_steps"] == 2 * PPO_ROLLOUT
+    assert meta["env_steps_used"] >= meta["teacher_env_steps"] + 2 * PPO_ROLLOUT
+    assert meta["teacher_options"]["critic_warmup_rollouts"] == 2

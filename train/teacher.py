@@ -273,6 +273,47 @@ def set_exploration_std(model: Any, log_std: float) -> None:
             model.policy.log_std.fill_(log_std)
 
 
+def critic_parameters(model: Any) -> list[th.nn.Parameter]:
+    """A PPO model's value function alone: its hidden layers (``mlp_extractor.value_net``) and its head."""
+    policy = model.policy
+    return [*policy.mlp_extractor.value_net.parameters(), *policy.value_net.parameters()]
+
+
+def warm_up_critic(model: Any, rollouts: int, callback: Any = None) -> list[tuple[float, float]]:
+    """PPO after cloning: ``rollouts`` rollouts of the cloned policy on the model's training env
+    (``n_steps`` x ``n_envs`` env steps each, counted in ``model.num_timesteps``) on which only the value
+    function is fitted, ``n_epochs`` passes of minibatches, to the rollouts' GAE(lambda) returns; the actor
+    is not changed. PPO's first updates then weigh the cloned actions by advantages of the policy it has,
+    not of an untrained critic. Returns each rollout's mean value loss of its first and of its last pass."""
+    import torch.nn.functional as F
+
+    if not hasattr(model, "rollout_buffer"):
+        raise ValueError(f"warm_up_critic is for on-policy models (PPO); got {type(model).__name__}")
+    steps = rollouts * model.n_steps * model.n_envs
+    _, cb = model._setup_learn(steps, callback, reset_num_timesteps=False, tb_log_name="critic_warmup")
+    cb.on_training_start(locals(), globals())
+    opt = th.optim.Adam(critic_parameters(model), lr=float(model.lr_schedule(1.0)))
+    losses: list[tuple[float, float]] = []
+    for _ in range(rollouts):
+        if not model.collect_rollouts(model.env, cb, model.rollout_buffer, n_rollout_steps=model.n_steps):
+            break
+        model.policy.set_training_mode(True)
+        passes: list[float] = []
+        for _ in range(model.n_epochs):
+            epoch: list[float] = []
+            for batch in model.rollout_buffer.get(model.batch_size):
+                loss = F.mse_loss(batch.returns, model.policy.predict_values(batch.observations).flatten())
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+                epoch.append(float(loss.item()))
+            passes.append(float(np.mean(epoch)))
+        model.policy.set_training_mode(False)
+        losses.append((passes[0], passes[-1]))
+    cb.on_training_end()
+    return losses
+
+
 def add_to_replay_buffer(model: Any, data: Transitions) -> None:
     """Append the transitions to an off-policy model's (HER) replay buffer, one env at a time.
 

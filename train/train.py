@@ -70,6 +70,7 @@ TEACHER_DEFAULTS: dict[str, Any] = {
     "final_updates": 0,  # BC updates on the whole aggregated data set at the end (no env steps)
     "final_batch_size": 1024,
     "finetune_log_std": -1.5,  # exploration noise of the cloned actor if RL continues
+    "critic_warmup_rollouts": 0,  # PPO after bc/dagger: rollouts fitting only the value function first
     "gates": {},  # the scripted teacher's gates widened for learning (name -> value; default: the expert's)
 }
 #: evaluation seeds: periodic (validation) evaluation; the final held-out test set is 10_000..10_199
@@ -264,6 +265,11 @@ class Run:
                 raise TrainError(f"unknown --teacher-opt {k!r}; valid: {sorted(TEACHER_DEFAULTS)}")
             self.teacher_cfg[k] = yaml.safe_load(v)
         self.teacher_cfg["gates"] = teacher_gates(args.env, self.teacher_cfg["gates"])
+        warmup = self.teacher_cfg["critic_warmup_rollouts"]
+        if isinstance(warmup, bool) or not isinstance(warmup, int) or warmup < 0:
+            raise TrainError(f"teacher option critic_warmup_rollouts must be a non-negative integer; got {warmup!r}")
+        if warmup and args.algo != "ppo":
+            raise TrainError(f"teacher option critic_warmup_rollouts is for ppo (its critic); got --algo {args.algo}")
         self.policy_name = self.hp.pop("policy", "MultiInputPolicy")
         hp_n_envs = int(self.hp.pop("n_envs", 1))
         self.n_envs = hp_n_envs if args.n_envs is None else args.n_envs
@@ -592,6 +598,14 @@ class Run:
                 from train.teacher import set_exploration_std
 
                 set_exploration_std(model, float(self.teacher_cfg["finetune_log_std"]))
+                warmup = int(self.teacher_cfg["critic_warmup_rollouts"])
+                if warmup > 0 and not off_policy:
+                    from train.teacher import warm_up_critic
+
+                    losses = warm_up_critic(model, warmup)
+                    fits = ", ".join(f"{a:.3g}->{b:.3g}" for a, b in losses)
+                    print(f"[teacher] critic warm-up: {len(losses)} rollouts, value loss {fits}", flush=True)
+                    self.state["critic_warmup_steps"] = int(model.num_timesteps) - self.state["teacher_steps"]
             if self.fills_replay_buffer and teacher_data is not None:
                 from train.teacher import add_to_replay_buffer
 
