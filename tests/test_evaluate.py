@@ -716,5 +716,6 @@ def test_gates_reach_the_scripted_policy(num_envs: int, tmp_path: Path) -> None:
                      "--gate", "xy_align=0.02", "--gate", "place_tolerance=0.03", "--out", str(out)]) == 0  # fmt: skip
     saved = json.loads(out.read_text())
     assert [e["steps_to_success"] for e in saved["episode_results"]] == lengths
+    assert saved["policy"] == "scripted (xy_align=0.02, place_tolerance=0.03)"
     with pytest.raises(GantryValueError, match="gates are the scripted policy's"):
         ev.evaluate_policy(env_id, lambda obs: np.zeros(4), episodes=1, gates=gates)

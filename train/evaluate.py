@@ -161,7 +161,7 @@ def run(args: argparse.Namespace) -> int:
         video_camera=args.camera,
         progress=not args.quiet and args.episodes >= PROGRESS_MIN_EPISODES,
         keep_episodes=not args.no_episodes,
-        policy_name=name,
+        policy_name=name if path is not None else None,  # scripted: named with its gates
         num_envs=args.num_envs,
         num_threads=args.threads,
         gates=gates,
