@@ -97,13 +97,14 @@ def _gates(items: Sequence[str]) -> dict[str, float]:
 
     out: dict[str, float] = {}
     for item in items:
-        name, sep, value = item.partition("=")
+        name, _, value = (part.strip() for part in item.partition("="))
         try:
-            out[name.strip()] = float(value)
+            number = float(value)  # "": no "=VALUE"
         except ValueError:
-            sep = ""
-        if not sep or not name.strip():
+            number = None
+        if not name or number is None:
             raise GantryValueError(f"--gate must be NAME=VALUE with a number, e.g. funnel=0.02; got {item!r}")
+        out[name] = number
     return out
 
 

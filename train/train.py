@@ -203,14 +203,14 @@ def make_callbacks(run: Run) -> list[Any]:
         """``--max-minutes``: ends the RL phase once the run's wall clock (all sessions of it) passes the budget."""
 
         def _on_step(self) -> bool:
-            if run.args.max_minutes is not None and run.wall() >= 60.0 * run.args.max_minutes:
+            if run.wall() >= 60.0 * run.args.max_minutes:
                 run.state["stopped_by"] = "max_minutes"
                 return False
             return True
 
     every = max(1, run.args.checkpoint_freq // max(1, run.n_envs))
     checkpoint = AtomicCheckpoint(save_freq=every, save_path=str(run.ckpt_dir), save_replay_buffer=True)
-    return [SuccessEval(), checkpoint, WallBudget()]
+    return [SuccessEval(), checkpoint, *([WallBudget()] if run.args.max_minutes is not None else [])]
 
 
 # --- the run ------------------------------------------------------------------------------------
@@ -598,8 +598,8 @@ class Run:
                 from train.teacher import set_exploration_std
 
                 set_exploration_std(model, float(self.teacher_cfg["finetune_log_std"]))
-                warmup = int(self.teacher_cfg["critic_warmup_rollouts"])
-                if warmup > 0 and not off_policy:
+                warmup = self.teacher_cfg["critic_warmup_rollouts"]  # checked at start-up: ppo only
+                if warmup > 0:
                     from train.teacher import warm_up_critic
 
                     losses = warm_up_critic(model, warmup)
