@@ -246,7 +246,8 @@ def test_the_dagger_teachers_wider_gates_still_stack() -> None:
     gates = load_hyperparams("sac", "GantryStack-v1")["teacher"]["gates"]
     env = gym.make("GantryStack-v1")
     expert, teacher = make_scripted_policy(env), make_scripted_policy(env, **gates)
-    assert all(teacher.gate[k] > expert.gate[k] for k in gates)
+    assert all(teacher.gate[k] > expert.gate[k] for k in ("yaw_align", "xy_align", "place_tolerance"))
+    assert teacher.gate["funnel"] == 0.0 < expert.gate["funnel"]  # the switch its committed run was trained with
     for seed in range(2):
         success, first, contacts = run_expert(env, seed, **gates)
         assert success and first is not None and contacts == 0, f"seed {seed}: {success}, {first}, {contacts}"
@@ -260,10 +261,12 @@ def test_the_dagger_teachers_wider_gates_still_stack() -> None:
 
 
 def test_the_funnel_gate_makes_the_descent_continuous() -> None:
-    """Over box 0, shifted sideways step by step: the expert's height command jumps where the shift
-    crosses its alignment gate; with the funnel it changes by little from one shift to the next."""
+    """Over box 0, shifted sideways step by step: with the funnel off the height command jumps where the
+    shift crosses the alignment gate; with the funnel (the expert's default, and wider) it changes by
+    little from one shift to the next."""
     env = gym.make("GantryStack-v1")
-    expert, funnel = make_scripted_policy(env), make_scripted_policy(env, funnel=0.04)
+    expert, funnel = make_scripted_policy(env, funnel=0.0), make_scripted_policy(env, funnel=0.04)
+    assert make_scripted_policy(env).gate["funnel"] > 0.0
     obs, _ = env.reset(seed=0)
     for _ in range(200):  # the expert until it is about to descend onto box 0 (lined up over it)
         s = expert._state(obs)

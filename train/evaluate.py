@@ -70,7 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--gate",
         action="append",
         metavar="NAME=VALUE",
-        help="--policy scripted: one of its gates other than the default, e.g. funnel=0.02 (repeatable)",
+        help="--policy scripted: one of its gates other than the default, e.g. xy_align=0.012 (repeatable)",
     )
     p.add_argument("--out", default=None, metavar="FILE.json", help="results JSON (and FILE.md beside it)")
     p.add_argument("--no-episodes", action="store_true", help="leave the per-episode list out of the JSON")
@@ -103,7 +103,7 @@ def _gates(items: Sequence[str]) -> dict[str, float]:
         except ValueError:
             number = None
         if not name or number is None:
-            raise GantryValueError(f"--gate must be NAME=VALUE with a number, e.g. funnel=0.02; got {item!r}")
+            raise GantryValueError(f"--gate must be NAME=VALUE with a number, e.g. xy_align=0.012; got {item!r}")
         out[name] = number
     return out
 

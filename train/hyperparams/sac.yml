@@ -58,10 +58,11 @@ GantryStack-v1: &stack
   # error straddled 0.03 rad, where the expert flips from holding its height to descending
   # (runs/stack_sac_dagger_try2); its share of the rollouts decays as the rack's. Best validation 0.18
   # (runs/stack_sac_dagger_try3); adding funnel: 0.04 did worse (0.04, runs/stack_sac_dagger_try4)
-  # (with stack_phase, validation 1.00 from the fifth DAgger iteration on: 6 iterations)
+  # (with stack_phase, validation 1.00 from the fifth DAgger iteration on: 6 iterations); the funnel off
+  # (the expert's default is 0.02 now): the teacher runs/stack_sac_dagger_phase was trained with
   teacher: {demo_episodes: 200, hold_steps: 100, bc_updates: 6000, dagger_iterations: 6, dagger_episodes: 60,
             dagger_updates: 5000, bc_batch_size: 512, final_updates: 10000, dagger_beta_decay: 0.8,
-            gates: {yaw_align: 0.15, xy_align: 0.012, place_tolerance: 0.015}}
+            gates: {yaw_align: 0.15, xy_align: 0.012, place_tolerance: 0.015, funnel: 0.0}}
 
 GantryStackDense-v1:
   <<: *stack

@@ -167,11 +167,13 @@ class ScriptedStack(ScriptedPolicy):
     obs = ROBOT_OBS_V1 + stack_fields(2)
     #: pick-and-place's gates (the same defaults): place_tolerance is the box-to-place distance at which
     #: a carried box is released, yaw_align also the yaw error under which a carried box is lowered; and
-    #: ``funnel`` [m] (0: off, the expert): instead of switching between holding its height and descending
-    #: at the alignment gates, the gripper (or the carried box) descends in proportion as it lines up,
-    #: all the way once within the gates, reaching the full approach height at ``funnel`` beyond them
-    #: (a continuous law a student can follow; the decisions to grasp and release stay at the gates)
-    gates = {**ScriptedPickAndPlace.gates, "funnel": 0.0}
+    #: ``funnel`` [m] (0: off): instead of switching between holding its height and descending at the
+    #: alignment gates, the gripper (or the carried box) descends in proportion as it lines up, all the
+    #: way once within the gates, reaching the full approach height at ``funnel`` beyond them (the
+    #: decisions to grasp and release stay at the gates). On by default: with the switch, the servos' lag
+    #: swinging the tcp across the 6 mm ``xy_align`` gate during a descent made a limit cycle (hold,
+    #: re-align, descend) that failed 12 of 1,000 ``joints`` episodes under domain randomisation
+    gates = {**ScriptedPickAndPlace.gates, "funnel": 0.02}
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
