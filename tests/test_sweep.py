@@ -76,9 +76,37 @@ def test_two_trial_sweep(tmp_path: Path) -> None:
         model, algo = sb3io.load_sb3_model(trial_dir / "policy.zip")
         assert algo == "sac" and model.num_timesteps == 300
         assert f"| {t['trial']} | TERMINATED | 5 | learning_rate={t['params']['learning_rate']} |" in md
+        assert t["node_id"] and f"({t['node_id'][:8]}) |" in md  # the Ray node it ran on
     assert {g["params"]["learning_rate"] for g in summary["by_params"]} == set(LEARNING_RATES)
     # the same sweep again is refused (nothing overwritten) unless --resume
     assert S.main([str(cfg_path), "--storage", str(storage)]) == 1
+
+
+def test_two_trial_sweep_on_a_two_node_cluster(tmp_path: Path) -> None:
+    """The same command joins a running cluster by ``--address``: a head and a worker node of 1 CPU each
+    (two raylets, started on this machine by Ray's own ``cluster_utils``), so the two 1-CPU trials run
+    one per node; each trial's results land under the one ``--storage`` (a folder both nodes see)."""
+    from ray.cluster_utils import Cluster
+
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "include_dashboard": False})
+    try:
+        worker = cluster.add_node(num_cpus=1)
+        cluster.wait_for_nodes()
+        nodes = {cluster.head_node.node_id, worker.node_id}
+        cfg_path, storage = _write(tmp_path, {**TINY, "name": "tiny2"}), tmp_path / "store"
+        cmd = [sys.executable, "-m", "train.sweep", str(cfg_path), "--storage", str(storage),
+               "--address", cluster.address]  # fmt: skip
+        r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    finally:
+        cluster.shutdown()
+    assert r.returncode == 0, r.stderr[-3000:]
+    summary = json.loads((storage / "tiny2" / "summary.json").read_text())
+    trials = summary["trials"]
+    assert [t["status"] for t in trials] == ["TERMINATED"] * 2
+    assert {t["node_id"] for t in trials} == nodes  # one trial on each node
+    for t in trials:
+        meta = json.loads((Path(t["path"]) / "policy.json").read_text())
+        assert meta["env_steps_used"] == 300 and meta["hyperparams"]["learning_rate"] == t["params"]["learning_rate"]
 
 
 @pytest.mark.parametrize(

@@ -242,6 +242,7 @@ def check_trials(cfg: Mapping[str, Any]) -> int:
 # --- one trial (in a Ray worker) ------------------------------------------------------------------
 def train_trial(params: dict[str, Any], cfg: dict[str, Any]) -> None:
     """A Ray Tune function trainable: ``train.train.train_run`` in the trial's working directory."""
+    import ray
     from ray import tune
 
     from gantry_env.fileio import write_json_atomic
@@ -288,6 +289,7 @@ def train_trial(params: dict[str, Any], cfg: dict[str, Any]) -> None:
             "final_distance": float(final.get("final_distance", math.nan)),
             "wall_s_run": float(meta["wall_s"]),
             "done": True,
+            "node_id": ray.get_runtime_context().get_node_id(),  # the Ray node the trial ran on
         },
         checkpoint=last_ckpt,
     )
@@ -412,6 +414,8 @@ def _result_row(r: Any, cfg: Mapping[str, Any]) -> dict[str, Any]:
         "test_success_rate": m.get("test_success_rate") if m.get("done") else None,
         "env_steps": m.get("env_steps"),
         "wall_s": m.get("time_total_s"),
+        "node_id": m.get("node_id"),
+        "node_ip": m.get("node_ip"),
         "path": str(r.path),
         "checkpoint": None if r.checkpoint is None else str(r.checkpoint.path),
         "error": error,
@@ -477,13 +481,14 @@ def summary_markdown(
             f"{_f(g[f'{METRIC}_mean'])} | {_f(g[f'{METRIC}_std'])} | {_f(g[f'{METRIC}_min'])} | "
             f"{_f(g[f'{METRIC}_max'])} | {_f(g['test_success_rate_mean'])} |"
         )
-    lines += ["", "| trial | status | seed | hyperparameters | success | test success | env steps | wall [s] |",
-              "| --- | --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+    lines += ["", "| trial | status | seed | hyperparameters | success | test success | env steps | wall [s] | node |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
     for r in rows:
+        node = "–" if r.get("node_id") is None else f"{r.get('node_ip') or '?'} ({str(r['node_id'])[:8]})"
         lines.append(
             f"| {r['trial']} | {r['status']} | {r['seed']} | {params(r['params'])} | {_f(r[METRIC])} | "
             f"{_f(r['test_success_rate'])} | {r['env_steps'] if r['env_steps'] is not None else '–'} | "
-            f"{_f(r['wall_s'], 1)} |"
+            f"{_f(r['wall_s'], 1)} | {node} |"
         )
     return "\n".join(lines) + "\n"
 
