@@ -5,7 +5,8 @@ prints a held-out success with its 95 % interval, "0.855 (0.80–0.90)", must pr
 the held-out seeds 10000..10199 (200 episodes): by a ``train.compare`` output
 (``runs/compare*/comparison.json``) or by the run's own evaluation (``runs/NAME/policy.json``); its
 "env steps (teacher's)" cell, the run's counts there. A re-trained run, or a row copied from another,
-fails here.
+fails here. The scripted controller's row of such a table must print what the table's own
+``train.compare`` command measured for it (a changed expert fails here until the comparison is re-run).
 """
 
 from __future__ import annotations
@@ -103,3 +104,41 @@ def test_a_rows_success_and_steps_are_what_train_compare_measured(name: str, suc
         for e in entries
     ]
     assert any(_matches(e, success, steps) for e in entries), f"README: {success}, {steps}; measured: {measured}"
+
+
+COMPARE_OUT = re.compile(r"python -m train\.compare .*--out (runs/compare\w*)")
+
+
+def _scripted_rows() -> list[tuple[str, list[str]]]:
+    """(the comparison folder, the row's cells) of every README table row of the scripted controller in a
+    learned-policy table: the folder of the ``train.compare ... --out`` command nearest to it (the
+    table's own, above or below it)."""
+    lines = README.read_text(encoding="utf-8").splitlines()
+    commands = [(i, m.group(1)) for i, line in enumerate(lines) if (m := COMPARE_OUT.search(line))]
+    out = []
+    for i, line in enumerate(lines):
+        if line.startswith("| scripted IK |") and commands:
+            folder = min(commands, key=lambda c: abs(c[0] - i))[1]
+            out.append((folder, [c.strip() for c in line.strip().strip("|").split("|")]))
+    return out
+
+
+SCRIPTED_ROWS = _scripted_rows()
+
+
+def test_readme_has_the_scripted_rows() -> None:
+    assert {f for f, _ in SCRIPTED_ROWS} >= {"runs/compare_stack", "runs/compare_rack"}
+
+
+@pytest.mark.parametrize(("folder", "cells"), SCRIPTED_ROWS, ids=[f for f, _ in SCRIPTED_ROWS])
+def test_a_scripted_row_is_what_its_comparison_measured(folder: str, cells: list[str]) -> None:
+    """The scripted row's success (95 % CI), median steps to success and mean final distance [mm] are
+    the scripted entry of the comparison whose command precedes the table."""
+    entries = [e for e in json.loads((ROOT / folder / "comparison.json").read_text()) if e["policy"] == "scripted IK"]
+    assert len(entries) == 1, f"{folder}: {len(entries)} scripted entries"
+    e = entries[0]
+    success = next(c for c in cells if SUCCESS.match(c))
+    assert _matches(e, success, None), f"README: {success}; {folder}: {e['success_rate']}, {e['ci95']}"
+    rest = cells[cells.index(success) + 1 :]
+    assert printed_number(rest[0]).holds(e["steps_to_success_median"]), (rest[0], e["steps_to_success_median"])
+    assert printed_number(rest[1], 1e-3).holds(e["final_distance_mean"]), (rest[1], e["final_distance_mean"])
