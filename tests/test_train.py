@@ -264,6 +264,9 @@ def test_no_finetune_stops_after_teacher(tmp_path: Path) -> None:
             ["--algo", "ppo", "--env", "GantryReachDense-v0", "--teacher-opt", "critic_warmup_rollouts=1.5"],
             "critic_warmup_rollouts must be a non-negative integer",
         ),
+        (["--algo", "ppo", "--env", "GantryReachDense-v0", "--eval-freq", "0"], "--eval-freq must be a positive"),
+        (["--algo", "sac", "--env", "GantryReach-v0", "--test-episodes", "-1"], "--test-episodes must be a positive"),
+        (["--algo", "sac", "--env", "GantryReach-v0", "--checkpoint-freq", "0"], "--checkpoint-freq must be"),
     ],
 )
 def test_bad_input_one_line_error(tmp_path: Path, extra: list[str], message: str) -> None:
@@ -281,6 +284,17 @@ def test_bad_yaml_key_in_file(tmp_path: Path) -> None:
     bad.write_text("GantryReach-v0:\n  policy: MultiInputPolicy\n  learning_rat: 0.001\n")
     with pytest.raises(T.TrainError, match="learning_rat"):
         T.load_hyperparams("sac", "GantryReach-v0", path=bad)
+
+
+@pytest.mark.parametrize("algo", ["sac", "ppo"])
+def test_every_id_has_hyperparameters(algo: str) -> None:
+    """``train/hyperparams/{sac,ppo}.yml`` hold an entry for every registered id: it loads (its keys are the
+    algorithm's arguments) and its ``env_kwargs`` build the env."""
+    import gantry_env
+
+    for env_id in gantry_env.ENV_IDS:
+        hp = T.load_hyperparams(algo, env_id)
+        gym.make(env_id, **hp.get("env_kwargs", {})).close()
 
 
 def test_existing_run_needs_resume(tmp_path: Path) -> None:

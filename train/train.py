@@ -254,6 +254,9 @@ class Run:
             raise TrainError(f"--timesteps must be positive; got {args.timesteps}")
         if args.max_minutes is not None and not args.max_minutes > 0:
             raise TrainError(f"--max-minutes must be a positive number of minutes; got {args.max_minutes}")
+        for flag in ("eval_freq", "eval_episodes", "test_episodes", "checkpoint_freq"):
+            if getattr(args, flag) <= 0:  # 0 would evaluate (or checkpoint) after every env step
+                raise TrainError(f"--{flag.replace('_', '-')} must be a positive integer; got {getattr(args, flag)}")
         self.env_kwargs = dict(self.hp.pop("env_kwargs", None) or {})
         if args.control_type:
             self.env_kwargs["control_type"] = args.control_type

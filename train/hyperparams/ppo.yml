@@ -44,3 +44,17 @@ GantryStackDense-v1:
 
 GantryStack-v1:
   <<: *pnp
+
+# the rack ids: their default control (ee_pose: the gripper comes in tilted or level through the open face)
+GantryRackRetrieveDense-v1: &rack
+  <<: *pnp
+  env_kwargs: {control_type: ee_pose}
+
+GantryRackRetrieve-v1:
+  <<: *rack
+
+GantryRackStoreDense-v1:
+  <<: *rack
+
+GantryRackStore-v1:
+  <<: *rack

@@ -35,6 +35,19 @@ GantryPickAndPlace-v0: &pnp
 GantryPickAndPlaceDense-v0:
   <<: *pnp
 
+# v1 reach and pick-and-place (collisions, any yaw, the gripper's yaw commanded): v0's settings
+GantryReach-v1:
+  <<: *her
+
+GantryReachDense-v1:
+  <<: *her
+
+GantryPickAndPlace-v1:
+  <<: *pnp
+
+GantryPickAndPlaceDense-v1:
+  <<: *pnp
+
 # v1 families of the report's application (#10): the pick-and-place network and DAgger recipe, 4 worlds
 # (the teacher's rollouts and the student's predictions batched over them; a plain run takes one
 # gradient step per 4 env steps). Longer episodes (stack 2 boxes: ~240 expert steps, rack: ~150), so
