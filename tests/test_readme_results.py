@@ -142,3 +142,46 @@ def test_a_scripted_row_is_what_its_comparison_measured(folder: str, cells: list
     rest = cells[cells.index(success) + 1 :]
     assert printed_number(rest[0]).holds(e["steps_to_success_median"]), (rest[0], e["steps_to_success_median"])
     assert printed_number(rest[1], 1e-3).holds(e["final_distance_mean"]), (rest[1], e["final_distance_mean"])
+
+
+SCRIPTED_SUCCESS = re.compile(
+    r"^(?P<rate>[01]\.\d{3})\s*\((?P<lo>[01]\.\d{2})[–-](?P<hi>[01]\.\d{2})(?:, episodes)?\)$"
+)
+
+
+def _every_scripted_row() -> list[list[str]]:
+    """The cells of every README table row with a ``scripted IK`` cell."""
+    rows = []
+    for line in README.read_text(encoding="utf-8").splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")] if line.startswith("|") else []
+        if "scripted IK" in cells:
+            rows.append(cells)
+    return rows
+
+
+EVERY_SCRIPTED_ROW = _every_scripted_row()
+
+
+@pytest.mark.parametrize("cells", EVERY_SCRIPTED_ROW, ids=[f"{c[0]}-{i}" for i, c in enumerate(EVERY_SCRIPTED_ROW)])
+def test_every_scripted_row_is_a_comparisons_scripted_entry(cells: list[str]) -> None:
+    """Any row of the scripted controller (also those in the several-seeds table, whose interval is the
+    episodes'): its success, interval and median steps to success are some comparison's scripted entry."""
+    success = [c for c in cells if SCRIPTED_SUCCESS.match(c)]
+    assert len(success) == 1, cells
+    m = SCRIPTED_SUCCESS.match(success[0])
+    assert m is not None
+    after = cells[cells.index(success[0]) + 1 :]
+    steps = next(c for c in after if re.fullmatch(r"\d+", c))
+    entries = [
+        e
+        for path in sorted((ROOT / "runs").glob("compare*/comparison.json"))
+        for e in json.loads(path.read_text())
+        if e["policy"] == "scripted IK"
+    ]
+    assert any(
+        printed_number(m["rate"]).holds(e["success_rate"])
+        and printed_number(m["lo"]).holds(e["ci95"][0])
+        and printed_number(m["hi"]).holds(e["ci95"][1])
+        and printed_number(steps).holds(e["steps_to_success_median"])
+        for e in entries
+    ), (cells, [(e["env_id"], e["success_rate"], e["steps_to_success_median"]) for e in entries])
