@@ -45,7 +45,8 @@ def _lines() -> tuple[str, ...]:
     return tuple(README.read_text(encoding="utf-8").splitlines())
 
 
-def _cells(line: str) -> list[str]:
+def table_cells(line: str) -> list[str]:
+    """The cells of a README table row, stripped of spaces and of the backticks around them."""
     return [c.strip().strip("`").strip() for c in line.strip().strip("|").split("|")]
 
 
@@ -65,13 +66,13 @@ def readme_table(heading: str) -> tuple[dict[str, str], ...]:
     while i < len(lines) and not lines[i].startswith("|"):
         assert not lines[i].startswith("#"), f"README.md: no table under {heading!r} before the next heading"
         i += 1
-    header = _cells(lines[i])
+    header = table_cells(lines[i])
     assert set(lines[i + 1].replace("|", "").strip()) <= set("-: "), f"README.md: bad table under {heading!r}"
     rows: list[dict[str, str]] = []
     for ln in lines[i + 2 :]:
         if not ln.startswith("|"):
             break
-        cells = _cells(ln)
+        cells = table_cells(ln)
         assert len(cells) == len(header), f"README.md: row {ln!r} under {heading!r} has {len(cells)} cells"
         row = dict(zip(header, cells, strict=True))
         if not row[header[0]] and rows:

@@ -12,7 +12,7 @@ import json
 import re
 
 import pytest
-from readme_tables import README
+from readme_tables import README, table_cells
 
 ROOT = README.parent
 HEADER = "| env | control | episodes | success (95 % CI) |"
@@ -27,7 +27,7 @@ def _rows() -> list[list[str]]:
     for line in lines[start:]:
         if not line.startswith("|"):
             break
-        rows.append([c.strip() for c in line.strip().strip("|").split("|")])
+        rows.append(table_cells(line))
     return rows
 
 

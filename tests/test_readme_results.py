@@ -16,7 +16,7 @@ import re
 from typing import Any
 
 import pytest
-from readme_tables import README, printed_number
+from readme_tables import README, printed_number, table_cells
 
 ROOT = README.parent
 RUN = re.compile(r"`runs/([A-Za-z0-9_]+)`")
@@ -31,7 +31,7 @@ def _rows() -> list[tuple[str, str, str | None]]:
         if not line.startswith("|") or "`_s" in line:  # a row of several seeds names `_s1`, `_s2`
             continue
         runs = set(RUN.findall(line))
-        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        cells = table_cells(line)
         success = [c for c in cells if SUCCESS.match(c)]
         if len(runs) == 1 and len(success) == 1:
             steps = [c for c in cells if STEPS.match(c)]
@@ -119,7 +119,7 @@ def _scripted_rows() -> list[tuple[str, list[str]]]:
     for i, line in enumerate(lines):
         if line.startswith("| scripted IK |") and commands:
             folder = min(commands, key=lambda c: abs(c[0] - i))[1]
-            out.append((folder, [c.strip() for c in line.strip().strip("|").split("|")]))
+            out.append((folder, table_cells(line)))
     return out
 
 
@@ -151,15 +151,17 @@ SCRIPTED_SUCCESS = re.compile(
 
 def _every_scripted_row() -> list[list[str]]:
     """The cells of every README table row with a ``scripted IK`` cell."""
-    rows = []
-    for line in README.read_text(encoding="utf-8").splitlines():
-        cells = [c.strip() for c in line.strip().strip("|").split("|")] if line.startswith("|") else []
-        if "scripted IK" in cells:
-            rows.append(cells)
-    return rows
+    lines = README.read_text(encoding="utf-8").splitlines()
+    return [cells for line in lines if line.startswith("|") and "scripted IK" in (cells := table_cells(line))]
 
 
 EVERY_SCRIPTED_ROW = _every_scripted_row()
+SCRIPTED_ENTRIES = [  # the scripted controller's entry in every committed comparison
+    e
+    for path in sorted((ROOT / "runs").glob("compare*/comparison.json"))
+    for e in json.loads(path.read_text())
+    if e["policy"] == "scripted IK"
+]
 
 
 @pytest.mark.parametrize("cells", EVERY_SCRIPTED_ROW, ids=[f"{c[0]}-{i}" for i, c in enumerate(EVERY_SCRIPTED_ROW)])
@@ -172,12 +174,7 @@ def test_every_scripted_row_is_a_comparisons_scripted_entry(cells: list[str]) ->
     assert m is not None
     after = cells[cells.index(success[0]) + 1 :]
     steps = next(c for c in after if re.fullmatch(r"\d+", c))
-    entries = [
-        e
-        for path in sorted((ROOT / "runs").glob("compare*/comparison.json"))
-        for e in json.loads(path.read_text())
-        if e["policy"] == "scripted IK"
-    ]
+    entries = SCRIPTED_ENTRIES
     assert any(
         printed_number(m["rate"]).holds(e["success_rate"])
         and printed_number(m["lo"]).holds(e["ci95"][0])
