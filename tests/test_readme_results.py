@@ -7,6 +7,8 @@ the held-out seeds 10000..10199 (200 episodes): by a ``train.compare`` output
 "env steps (teacher's)" cell, the run's counts there. A re-trained run, or a row copied from another,
 fails here. The scripted controller's row of such a table must print what the table's own
 ``train.compare`` command measured for it (a changed expert fails here until the comparison is re-run).
+A row of several training seeds (a "per seed" cell, "0.915, 1.000, 0.965") must print a comparison's row
+of several seeds: its number of seeds, mean, interval across the seeds and each seed's success.
 """
 
 from __future__ import annotations
@@ -182,3 +184,53 @@ def test_every_scripted_row_is_a_comparisons_scripted_entry(cells: list[str]) ->
         and printed_number(steps).holds(e["steps_to_success_median"])
         for e in entries
     ), (cells, [(e["env_id"], e["success_rate"], e["steps_to_success_median"]) for e in entries])
+
+
+PER_SEED = re.compile(r"^[01]\.\d{3}(?:, [01]\.\d{3})+$")
+
+
+def _seed_rows() -> list[list[str]]:
+    """The cells of every README table row of several training seeds: one with a "per seed" cell."""
+    lines = README.read_text(encoding="utf-8").splitlines()
+    rows = [table_cells(line) for line in lines if line.startswith("|")]
+    return [cells for cells in rows if any(PER_SEED.match(c) for c in cells)]
+
+
+SEED_ROWS = _seed_rows()
+GROUP_ENTRIES = [  # every comparison's rows of several training seeds
+    e | {"file": str(path.relative_to(ROOT))}
+    for path in sorted((ROOT / "runs").glob("compare*/comparison.json"))
+    for e in json.loads(path.read_text())
+    if e.get("n_seeds", 1) > 1
+]
+
+
+def test_readme_has_the_seed_rows() -> None:
+    assert len(SEED_ROWS) >= 3, SEED_ROWS
+
+
+@pytest.mark.parametrize("cells", SEED_ROWS, ids=[f"{c[0]}-{i}" for i, c in enumerate(SEED_ROWS)])
+def test_a_seed_rows_numbers_are_what_train_compare_measured(cells: list[str]) -> None:
+    """A row of several training seeds prints a comparison's row of that name: the number of seeds, the
+    mean success with its 95 % interval across the seeds, and each seed's success in order."""
+    per_seed = next(c for c in cells if PER_SEED.match(c))
+    success = cells[cells.index(per_seed) - 1]
+    n_seeds = cells[cells.index(per_seed) - 2]
+    m = SUCCESS.match(success)
+    assert m is not None, f"{cells}: the cell before 'per seed' is no 'rate (lo–hi)'"
+    printed = [printed_number(x) for x in per_seed.split(", ")]
+    line = " ".join(cells)
+
+    def matches(e: dict[str, Any]) -> bool:
+        got = e["seeds_stats"]["per_seed"]
+        return bool(
+            f"runs/{e['policy']}" in line
+            and int(n_seeds) == e["n_seeds"] == len(got) == len(printed)
+            and all(p.holds(g) for p, g in zip(printed, got, strict=True))
+            and printed_number(m["rate"]).holds(e["success_rate"])
+            and printed_number(m["lo"]).holds(e["ci95"][0])
+            and printed_number(m["hi"]).holds(e["ci95"][1])
+        )
+
+    measured = [(e["file"], e["policy"], e["seeds_stats"]["per_seed"], e["ci95"]) for e in GROUP_ENTRIES]
+    assert any(matches(e) for e in GROUP_ENTRIES), (cells, measured)
