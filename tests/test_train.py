@@ -618,9 +618,12 @@ def test_teacher_transitions_in_the_replay_buffer_need_one_env(tmp_path: Path, c
     assert not (tmp_path / "r").exists()
 
 
-def test_compare_curves_plot_runs_still_going_under_their_env_only(tmp_path: Path) -> None:
+def test_compare_curves_plot_runs_still_going_under_their_env_only(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
     """A run without policy.json is plotted under the env its checkpoint names; one whose env is unknown
-    (no checkpoint, no env_id file) is left out, and ``--only`` leaves out the runs it does not name."""
+    (no checkpoint, no env_id file) is left out, and ``--only`` leaves out the runs it does not name and
+    refuses a name that is no run folder, before evaluating anything."""
     from train import compare
 
     runs = tmp_path / "runs"
@@ -650,6 +653,11 @@ def test_compare_curves_plot_runs_still_going_under_their_env_only(tmp_path: Pat
         assert compare.main(argv) == 0
         assert compare.main([*argv, "--only", "reach_tiny"]) == 0
     assert seen == [["going", "lost", "reach_tiny"], ["reach_tiny"]]
+    written = (out / "comparison.json").read_text()
+    with mock.patch.object(compare, "evaluate_policy") as evaluate:
+        assert compare.main([*argv, "--only", "reach_tiny", "reach_tny"]) == 2  # a misspelt name: an error
+    assert not evaluate.called and (out / "comparison.json").read_text() == written
+    assert "reach_tny" in capsys.readouterr().err
 
 
 def test_max_minutes_ends_the_rl_phase_on_the_wall_clock(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

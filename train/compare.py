@@ -268,6 +268,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: --episodes must be >= 1; got {args.episodes}", file=sys.stderr)
         return 2
     runs_dir = Path(args.runs)
+    if args.only:  # a misspelt name would drop its row silently
+        unknown = [n for n in args.only if not (runs_dir / n).is_dir()]
+        if unknown:
+            have = sorted(d.name for d in runs_dir.iterdir() if d.is_dir()) if runs_dir.is_dir() else []
+            print(f"error: --only names no folder under {runs_dir}: {unknown}; the folders: {have}", file=sys.stderr)
+            return 2
     runs = find_runs(runs_dir, args.only)
     if not runs:
         print(f"error: no runs/*/policy.zip with policy.json under {runs_dir}", file=sys.stderr)
