@@ -187,6 +187,9 @@ def test_every_scripted_row_is_a_comparisons_scripted_entry(cells: list[str]) ->
 
 
 PER_SEED = re.compile(r"^[01]\.\d{3}(?:, [01]\.\d{3})+$")
+SEED_SUCCESS = re.compile(  # "0.988 (0.98–1.00)", from 5 seeds on with the IQM: "0.988 (0.98–1.00), IQM 0.992"
+    r"^\**(?P<rate>[01]\.\d{3})\**\s*\((?P<lo>[01]\.\d{2})[–-](?P<hi>[01]\.\d{2})\)(?:, IQM (?P<iqm>[01]\.\d{3}))?$"
+)
 
 
 def _seed_rows() -> list[list[str]]:
@@ -212,11 +215,12 @@ def test_readme_has_the_seed_rows() -> None:
 @pytest.mark.parametrize("cells", SEED_ROWS, ids=[f"{c[0]}-{i}" for i, c in enumerate(SEED_ROWS)])
 def test_a_seed_rows_numbers_are_what_train_compare_measured(cells: list[str]) -> None:
     """A row of several training seeds prints a comparison's row of that name: the number of seeds, the
-    mean success with its 95 % interval across the seeds, and each seed's success in order."""
+    mean success with its 95 % interval across the seeds (and the IQM where the comparison has one: 5
+    seeds or more), and each seed's success in order."""
     per_seed = next(c for c in cells if PER_SEED.match(c))
     success = cells[cells.index(per_seed) - 1]
     n_seeds = cells[cells.index(per_seed) - 2]
-    m = SUCCESS.match(success)
+    m = SEED_SUCCESS.match(success)
     assert m is not None, f"{cells}: the cell before 'per seed' is no 'rate (lo–hi)'"
     printed = [printed_number(x) for x in per_seed.split(", ")]
     line = " ".join(cells)
@@ -230,6 +234,8 @@ def test_a_seed_rows_numbers_are_what_train_compare_measured(cells: list[str]) -
             and printed_number(m["rate"]).holds(e["success_rate"])
             and printed_number(m["lo"]).holds(e["ci95"][0])
             and printed_number(m["hi"]).holds(e["ci95"][1])
+            and (m["iqm"] is None) == (e["seeds_stats"]["iqm"] is None)
+            and (m["iqm"] is None or printed_number(m["iqm"]).holds(e["seeds_stats"]["iqm"]))
         )
 
     measured = [(e["file"], e["policy"], e["seeds_stats"]["per_seed"], e["ci95"]) for e in GROUP_ENTRIES]
