@@ -41,7 +41,8 @@ class Printed(NamedTuple):
 
 
 @cache
-def _lines() -> tuple[str, ...]:
+def readme_lines() -> tuple[str, ...]:
+    """README.md's lines, read once."""
     return tuple(README.read_text(encoding="utf-8").splitlines())
 
 
@@ -57,7 +58,7 @@ def readme_table(heading: str) -> tuple[dict[str, str], ...]:
     Cells are stripped of spaces and backticks. A blank cell in the first column repeats the cell
     above it (README's continuation rows, e.g. the action table's second row per control type).
     """
-    lines = _lines()
+    lines = readme_lines()
     start = next(
         (i for i, ln in enumerate(lines) if ln.startswith("#") and ln.lstrip("#").strip().startswith(heading)), None
     )
@@ -84,7 +85,7 @@ def readme_table(heading: str) -> tuple[dict[str, str], ...]:
 
 def readme_lines_under(heading: str) -> tuple[str, ...]:
     """README's lines after the heading whose text starts with ``heading``, up to the next heading."""
-    lines = _lines()
+    lines = readme_lines()
     start = next(
         (i for i, ln in enumerate(lines) if ln.startswith("#") and ln.lstrip("#").strip().startswith(heading)), None
     )

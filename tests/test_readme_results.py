@@ -18,18 +18,20 @@ import re
 from typing import Any
 
 import pytest
-from readme_tables import README, printed_number, table_cells
+from readme_tables import README, printed_number, readme_lines, table_cells
 
 ROOT = README.parent
 RUN = re.compile(r"`runs/([A-Za-z0-9_]+)`")
-SUCCESS = re.compile(r"^\**(?P<rate>[01]\.\d{3})\**\s*\((?P<lo>[01]\.\d{2})[–-](?P<hi>[01]\.\d{2})\)$")
+RATE = r"(?P<rate>[01]\.\d{3})"  # a success rate, "0.855", and its interval, " (0.80–0.90" (closed by the caller)
+CI = r"\s*\((?P<lo>[01]\.\d{2})[–-](?P<hi>[01]\.\d{2})"
+SUCCESS = re.compile(rf"^\**{RATE}\**{CI}\)$")
 STEPS = re.compile(r"^(?P<all>\d{1,3}(?:,\d{3})*) \((?P<teacher>\d{1,3}(?:,\d{3})*)\)$")
 
 
 def _rows() -> list[tuple[str, str, str | None]]:
     """(run name, success cell, steps cell or None) of every README row that names exactly one run."""
     out = []
-    for line in README.read_text(encoding="utf-8").splitlines():
+    for line in readme_lines():
         if not line.startswith("|") or "`_s" in line:  # a row of several seeds names `_s1`, `_s2`
             continue
         runs = set(RUN.findall(line))
@@ -41,15 +43,18 @@ def _rows() -> list[tuple[str, str, str | None]]:
     return out
 
 
+COMPARISONS = [  # every entry of every committed train.compare output, with the file it is in
+    e | {"file": str(path.relative_to(ROOT))}
+    for path in sorted((ROOT / "runs").glob("compare*/comparison.json"))
+    for e in json.loads(path.read_text())
+]
+
+
 def _measured(name: str) -> list[dict[str, Any]]:
     """Policy ``name``'s held-out results: its entries in every committed ``train.compare`` output, and the
     run's own held-out evaluation at the end of its training (``policy.json``; the same seeds and
     evaluation, of the policy as it was then)."""
-    out = []
-    for path in sorted((ROOT / "runs").glob("compare*/comparison.json")):
-        for entry in json.loads(path.read_text()):
-            if entry["policy"] == name:
-                out.append(entry | {"file": str(path.relative_to(ROOT))})
+    out = [e for e in COMPARISONS if e["policy"] == name]
     meta_path = ROOT / "runs" / name / "policy.json"
     if meta_path.is_file():
         meta = json.loads(meta_path.read_text())
@@ -76,13 +81,21 @@ def test_readme_has_the_rows() -> None:
     assert {"rack_sac_dagger_frame", "pnp_sac_dagger_hold", "reach_sac_dagger", "rack_sac_her"} <= names, names
 
 
+def _prints_rate(m: re.Match[str], entry: dict[str, Any]) -> bool:
+    """The cell matched by ``m`` (``RATE`` and ``CI``) prints ``entry``'s success rate and its 95 % interval."""
+    return (
+        printed_number(m["rate"]).holds(entry["success_rate"])
+        and printed_number(m["lo"]).holds(entry["ci95"][0])
+        and printed_number(m["hi"]).holds(entry["ci95"][1])
+    )
+
+
 def _matches(entry: dict[str, Any], success: str, steps: str | None) -> bool:
     m = SUCCESS.match(success)
     assert m is not None
     if entry["seeds"] != [10000, 10199] or entry["episodes"] != 200:
         return False
-    ok = printed_number(m["rate"]).holds(entry["success_rate"])
-    ok &= printed_number(m["lo"]).holds(entry["ci95"][0]) and printed_number(m["hi"]).holds(entry["ci95"][1])
+    ok = _prints_rate(m, entry)
     if steps is not None:
         s = STEPS.match(steps)
         assert s is not None
@@ -115,7 +128,7 @@ def _scripted_rows() -> list[tuple[str, list[str]]]:
     """(the comparison folder, the row's cells) of every README table row of the scripted controller in a
     learned-policy table: the folder of the ``train.compare ... --out`` command nearest to it (the
     table's own, above or below it)."""
-    lines = README.read_text(encoding="utf-8").splitlines()
+    lines = readme_lines()
     commands = [(i, m.group(1)) for i, line in enumerate(lines) if (m := COMPARE_OUT.search(line))]
     out = []
     for i, line in enumerate(lines):
@@ -136,7 +149,7 @@ def test_readme_has_the_scripted_rows() -> None:
 def test_a_scripted_row_is_what_its_comparison_measured(folder: str, cells: list[str]) -> None:
     """The scripted row's success (95 % CI), median steps to success and mean final distance [mm] are
     the scripted entry of the comparison whose command precedes the table."""
-    entries = [e for e in json.loads((ROOT / folder / "comparison.json").read_text()) if e["policy"] == "scripted IK"]
+    entries = [e for e in COMPARISONS if e["file"] == f"{folder}/comparison.json" and e["policy"] == "scripted IK"]
     assert len(entries) == 1, f"{folder}: {len(entries)} scripted entries"
     e = entries[0]
     success = next(c for c in cells if SUCCESS.match(c))
@@ -146,24 +159,10 @@ def test_a_scripted_row_is_what_its_comparison_measured(folder: str, cells: list
     assert printed_number(rest[1], 1e-3).holds(e["final_distance_mean"]), (rest[1], e["final_distance_mean"])
 
 
-SCRIPTED_SUCCESS = re.compile(
-    r"^(?P<rate>[01]\.\d{3})\s*\((?P<lo>[01]\.\d{2})[–-](?P<hi>[01]\.\d{2})(?:, episodes)?\)$"
-)
-
-
-def _every_scripted_row() -> list[list[str]]:
-    """The cells of every README table row with a ``scripted IK`` cell."""
-    lines = README.read_text(encoding="utf-8").splitlines()
-    return [cells for line in lines if line.startswith("|") and "scripted IK" in (cells := table_cells(line))]
-
-
-EVERY_SCRIPTED_ROW = _every_scripted_row()
-SCRIPTED_ENTRIES = [  # the scripted controller's entry in every committed comparison
-    e
-    for path in sorted((ROOT / "runs").glob("compare*/comparison.json"))
-    for e in json.loads(path.read_text())
-    if e["policy"] == "scripted IK"
-]
+SCRIPTED_SUCCESS = re.compile(rf"^{RATE}{CI}(?:, episodes)?\)$")
+TABLE_ROWS = [table_cells(line) for line in readme_lines() if line.startswith("|")]  # every README table row
+EVERY_SCRIPTED_ROW = [cells for cells in TABLE_ROWS if "scripted IK" in cells]
+SCRIPTED_ENTRIES = [e for e in COMPARISONS if e["policy"] == "scripted IK"]
 
 
 @pytest.mark.parametrize("cells", EVERY_SCRIPTED_ROW, ids=[f"{c[0]}-{i}" for i, c in enumerate(EVERY_SCRIPTED_ROW)])
@@ -177,35 +176,16 @@ def test_every_scripted_row_is_a_comparisons_scripted_entry(cells: list[str]) ->
     after = cells[cells.index(success[0]) + 1 :]
     steps = next(c for c in after if re.fullmatch(r"\d+", c))
     entries = SCRIPTED_ENTRIES
-    assert any(
-        printed_number(m["rate"]).holds(e["success_rate"])
-        and printed_number(m["lo"]).holds(e["ci95"][0])
-        and printed_number(m["hi"]).holds(e["ci95"][1])
-        and printed_number(steps).holds(e["steps_to_success_median"])
-        for e in entries
-    ), (cells, [(e["env_id"], e["success_rate"], e["steps_to_success_median"]) for e in entries])
+    measured = [(e["env_id"], e["success_rate"], e["steps_to_success_median"]) for e in entries]
+    ok = [_prints_rate(m, e) and printed_number(steps).holds(e["steps_to_success_median"]) for e in entries]
+    assert any(ok), (cells, measured)
 
 
 PER_SEED = re.compile(r"^[01]\.\d{3}(?:, [01]\.\d{3})+$")
-SEED_SUCCESS = re.compile(  # "0.988 (0.98–1.00)", from 5 seeds on with the IQM: "0.988 (0.98–1.00), IQM 0.992"
-    r"^\**(?P<rate>[01]\.\d{3})\**\s*\((?P<lo>[01]\.\d{2})[–-](?P<hi>[01]\.\d{2})\)(?:, IQM (?P<iqm>[01]\.\d{3}))?$"
-)
-
-
-def _seed_rows() -> list[list[str]]:
-    """The cells of every README table row of several training seeds: one with a "per seed" cell."""
-    lines = README.read_text(encoding="utf-8").splitlines()
-    rows = [table_cells(line) for line in lines if line.startswith("|")]
-    return [cells for cells in rows if any(PER_SEED.match(c) for c in cells)]
-
-
-SEED_ROWS = _seed_rows()
-GROUP_ENTRIES = [  # every comparison's rows of several training seeds
-    e | {"file": str(path.relative_to(ROOT))}
-    for path in sorted((ROOT / "runs").glob("compare*/comparison.json"))
-    for e in json.loads(path.read_text())
-    if e.get("n_seeds", 1) > 1
-]
+# "0.988 (0.98–1.00)", from 5 seeds on with the IQM: "0.988 (0.98–1.00), IQM 0.992"
+SEED_SUCCESS = re.compile(rf"^\**{RATE}\**{CI}\)(?:, IQM (?P<iqm>[01]\.\d{{3}}))?$")
+SEED_ROWS = [cells for cells in TABLE_ROWS if any(PER_SEED.match(c) for c in cells)]  # those with a "per seed" cell
+GROUP_ENTRIES = [e for e in COMPARISONS if e.get("n_seeds", 1) > 1]  # the comparisons' rows of several seeds
 
 
 def test_readme_has_the_seed_rows() -> None:
@@ -231,9 +211,7 @@ def test_a_seed_rows_numbers_are_what_train_compare_measured(cells: list[str]) -
             f"runs/{e['policy']}" in line
             and int(n_seeds) == e["n_seeds"] == len(got) == len(printed)
             and all(p.holds(g) for p, g in zip(printed, got, strict=True))
-            and printed_number(m["rate"]).holds(e["success_rate"])
-            and printed_number(m["lo"]).holds(e["ci95"][0])
-            and printed_number(m["hi"]).holds(e["ci95"][1])
+            and _prints_rate(m, e)
             and (m["iqm"] is None) == (e["seeds_stats"]["iqm"] is None)
             and (m["iqm"] is None or printed_number(m["iqm"]).holds(e["seeds_stats"]["iqm"]))
         )
