@@ -8,6 +8,7 @@ records where it was written.
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import subprocess
@@ -19,13 +20,17 @@ ROOT = Path(__file__).resolve().parents[1]
 SKIP = {"build", "dist", "node_modules"}  # build outputs, not the repository's docs
 
 
-def _ours(path: Path) -> bool:
-    """Not in a hidden folder (``.venv``, ``.git``), a build output or an egg-info."""
-    return not any(p.startswith(".") or p in SKIP or p.endswith(".egg-info") for p in path.relative_to(ROOT).parts)
+def _ours(name: str) -> bool:
+    """A folder of the repository's own: not hidden (``.venv``, ``.git``), no build output or egg-info."""
+    return not (name.startswith(".") or name in SKIP or name.endswith(".egg-info"))
 
 
 def _markdown_files() -> list[Path]:
-    return sorted(p for p in ROOT.rglob("*.md") if _ours(p))
+    out = []
+    for folder, dirs, files in os.walk(ROOT):
+        dirs[:] = [d for d in dirs if _ours(d)]  # not into .venv and the like
+        out += [Path(folder) / f for f in files if f.endswith(".md")]
+    return sorted(out)
 
 
 MARKDOWN = _markdown_files()
