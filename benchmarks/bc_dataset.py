@@ -1,6 +1,6 @@
 """Behaviour cloning from a Minari dataset against BC from fresh demonstrations, over training seeds.
 
-    .venv/bin/python -m benchmarks.bc_dataset                     # reach and pick-and-place v0, seeds 0-4, 2 at a time
+    .venv/bin/python -m benchmarks.bc_dataset    # pick-and-place v0 (seeds 0-4), reach v0 (0-19), 2 runs at a time
     .venv/bin/python -m benchmarks.bc_dataset --envs GantryReach-v0 --seeds 0 1 2 --workers 1
 
 For each env id and training seed S, the same recipe twice, without RL (``--no-finetune``): the
@@ -42,7 +42,9 @@ from benchmarks.machine import ROOT, command_line, machine_label, table_header
 from gantry_env.fileio import write_json_atomic
 
 ENVS = ("GantryPickAndPlace-v0", "GantryReach-v0")  # longest first: the pool starts them first
-SEEDS = (0, 1, 2, 3, 4)
+#: training seeds 0..N-1 per env id (reach is cheap: about a minute a run; pick-and-place about 3.5)
+SEEDS = {"GantryPickAndPlace-v0": 5, "GantryReach-v0": 20}
+DEFAULT_SEEDS = 5  # of another env id
 ALGO = "sac"
 TIMESTEPS = 1_000_000  # far above the demonstrations' steps: the teacher's episode count ends the data
 DATASET_SEED0 = 3_000_000  # the datasets' reset seeds: apart from the teacher's (S + 1e6), validation and test
@@ -68,7 +70,7 @@ def recipe(env_id: str, teacher_opts: list[str]) -> dict[str, Any]:
 def welch(a: list[float], b: list[float]) -> dict[str, Any]:
     """mean(b) - mean(a) with a Welch 95 % interval (t quantile at the Welch-Satterthwaite degrees of
     freedom rounded down: a little wider than the exact one)."""
-    from train.compare import T975
+    from train.compare import t975
 
     na, nb = len(a), len(b)
     ma, mb = sum(a) / na, sum(b) / nb
@@ -80,7 +82,7 @@ def welch(a: list[float], b: list[float]) -> dict[str, Any]:
     if se == 0.0:
         return {"mean": mb - ma, "ci95": [mb - ma, mb - ma], "df": None}
     df = (va + vb) ** 2 / (va**2 / (na - 1) + vb**2 / (nb - 1))
-    t = T975.get(max(1, math.floor(df + 1e-9)), 1.96)  # 3.9999999 is 4 degrees of freedom
+    t = t975(max(1, math.floor(df + 1e-9)))  # 3.9999999 is 4 degrees of freedom
     return {"mean": mb - ma, "ci95": [mb - ma - t * se, mb - ma + t * se], "df": df}
 
 
@@ -205,7 +207,7 @@ def markdown(summary: dict[str, Any], argv: list[str] | None) -> str:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.bc_dataset", description=__doc__.split("\n")[0])
     p.add_argument("--envs", nargs="+", default=list(ENVS), help="env ids (default: %(default)s)")
-    p.add_argument("--seeds", nargs="+", type=int, default=list(SEEDS), help="training seeds (default: 0-4)")
+    p.add_argument("--seeds", nargs="+", type=int, default=None, help="training seeds of every env id (default: SEEDS)")
     p.add_argument("--workers", type=int, default=2, help="runs at a time, one core each (default 2)")
     p.add_argument("--work", default=str(ROOT / "runs" / "bc_dataset"), help="folder of the runs and datasets")
     p.add_argument("--out", default=str(RESULTS), help="result file (default: benchmarks/results/bc_dataset.json)")
@@ -221,9 +223,12 @@ def main(argv: list[str] | None = None) -> int:
             recipe(env_id, args.teacher_opt)  # unknown ids and options fail here, before any run
     except TrainError as e:
         p.error(str(e))
-    if args.workers < 1 or len(set(args.seeds)) != len(args.seeds) or min(args.seeds) < 0:
-        p.error(f"--workers must be >= 1 and --seeds distinct non-negative integers; got {args.workers}, {args.seeds}")
-    jobs = [(e, s, arm) for e in args.envs for s in args.seeds for arm in ARMS]
+    if args.workers < 1:
+        p.error(f"--workers must be >= 1; got {args.workers}")
+    if args.seeds is not None and (len(set(args.seeds)) != len(args.seeds) or min(args.seeds) < 0):
+        p.error(f"--seeds must be distinct non-negative integers; got {args.seeds}")
+    seeds = {e: args.seeds or list(range(SEEDS.get(e, DEFAULT_SEEDS))) for e in args.envs}
+    jobs = [(e, s, arm) for e in args.envs for s in seeds[e] for arm in ARMS]
     with ThreadPoolExecutor(args.workers) as pool:
         rows = list(pool.map(lambda j: _job(j[0], j[1], j[2], args), jobs))
     summary = summarize(rows)

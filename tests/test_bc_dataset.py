@@ -66,6 +66,7 @@ def test_a_tiny_benchmark_runs_both_arms_and_reuses_its_runs(tmp_path: Path) -> 
         (["--envs", "GantryNope-v0"], "unknown --env"),
         (["--teacher-opt", "demo_episode=3"], "unknown --teacher-opt"),
         (["--seeds", "1", "1"], "distinct"),
+        (["--seeds", "-1"], "non-negative"),
         (["--workers", "0"], "--workers"),
     ],
 )
@@ -77,3 +78,4 @@ def test_bad_input_is_an_error_before_any_run(
     assert e.value.code == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "w").exists() and not (tmp_path / "r.json").exists()
+

@@ -366,6 +366,20 @@ def test_across_seeds_statistics() -> None:
     assert group_name(Path("runs/reach_ppo_v1_s2")) == "reach_ppo_v1" and group_name(Path("runs/reach")) == "reach"
 
 
+def test_t_quantile_beyond_the_table() -> None:
+    """t(0.975, df): the table's values, then an expansion within 0.001 of the exact quantile (exact values
+    from a t table: 31 2.0395, 40 2.0211, 60 2.0003, 120 1.9799), falling to the normal's 1.96."""
+    from train.compare import t975
+
+    assert (t975(1), t975(12), t975(30)) == (12.706, 2.179, 2.042)
+    for df, exact in ((31, 2.0395), (40, 2.0211), (60, 2.0003), (120, 1.9799)):
+        assert t975(df) == pytest.approx(exact, abs=1e-3)
+    values = [t975(df) for df in range(1, 500)]
+    assert all(a > b for a, b in zip(values, values[1:], strict=False)) and values[-1] > 1.96
+    with pytest.raises(ValueError, match=">= 1"):
+        t975(0)
+
+
 def test_compare_groups_training_seeds(tmp_path: Path) -> None:
     """NAME_s0, NAME_s1: one row NAME over 2 training seeds, its success the mean of the seeds' own."""
     from train import compare

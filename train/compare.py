@@ -35,8 +35,23 @@ from train.sb3io import load_sb3_model, software_versions
 
 ROOT = Path(__file__).resolve().parents[1]
 SEED_SUFFIX = re.compile(r"^(?P<name>.+)_s(?P<seed>\d+)$")  # runs NAME_s0, NAME_s1, ...: one row NAME
-#: Student's t quantile 0.975 for n - 1 = 1..10 degrees of freedom (a 95 % interval across seeds)
-T975 = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262, 10: 2.228}
+#: Student's t quantile 0.975 for 1..30 degrees of freedom (a 95 % interval across seeds)
+T975 = (
+    12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
+    2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
+)  # fmt: skip
+Z975 = 1.959964  # the normal quantile
+
+
+def t975(df: int) -> float:
+    """Student's t quantile 0.975 at ``df`` >= 1 degrees of freedom: the table to 30, then the Cornish-Fisher
+    expansion in 1/df (2.021 at 40, 2.000 at 60: within 0.001 of the exact quantile there)."""
+    if df < 1:
+        raise ValueError(f"degrees of freedom must be >= 1; got {df}")
+    if df <= len(T975):
+        return T975[df - 1]
+    z = Z975
+    return z + (z**3 + z) / (4 * df) + (5 * z**5 + 16 * z**3 + 3 * z) / (96 * df**2)
 
 
 def group_name(d: Path) -> str:
@@ -52,7 +67,7 @@ def across_seeds(values: list[float]) -> dict[str, Any]:
     mean = float(x.mean())
     ci = None
     if n >= 2:
-        half = T975.get(n - 1, 1.96) * float(x.std(ddof=1)) / math.sqrt(n)
+        half = t975(n - 1) * float(x.std(ddof=1)) / math.sqrt(n)
         ci = [max(0.0, mean - half), min(1.0, mean + half)]
     iqm = None
     if n >= 5:  # rliable's interquartile mean: the mean of the middle 50 % (trimmed 25 % each side)
