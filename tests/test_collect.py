@@ -121,6 +121,25 @@ def test_load_transitions(reach_dataset: tuple[Path, str]) -> None:
     np.testing.assert_array_equal(data.labels, data.actions)
 
 
+def test_a_datasets_episode_is_the_teachers_episode_of_its_seed(reach_dataset: tuple[Path, str]) -> None:
+    """BC from a dataset and BC from fresh demonstrations learn from the same kind of data: episode i of a
+    dataset (reset seed S + i) is, step for step, what ``train.teacher.rollout`` (``--teacher bc``'s
+    demonstrations, on the native vector env) records from that reset seed."""
+    from train import teacher
+
+    root, name = reach_dataset
+    data, _ = C.load_transitions(name, data_dir=root)
+    venv = gym.make_vec(ENV_ID, num_envs=1, vectorization_mode="vector_entry_point", control_type="ee")
+    starts = np.r_[0, np.flatnonzero(data.ends)[:-1] + 1]
+    for i, (a, b) in enumerate(zip(starts, [*starts[1:], data.n_steps], strict=True)):
+        fresh = teacher.rollout(venv, 1, hold_steps=1000, seed=7 + i)  # no hold: the whole 100-step episode
+        assert fresh.n_steps == b - a
+        for k in data.obs:
+            np.testing.assert_array_equal(fresh.obs[k], data.obs[k][a:b], err_msg=f"episode {i}, {k}")
+        np.testing.assert_array_equal(fresh.labels, data.labels[a:b], err_msg=f"episode {i}, labels")
+    venv.close()
+
+
 def test_hold_steps_and_v1_info_keys(tmp_path: Path) -> None:
     """v1 steps report info keys that reset does not (physics_unstable, the dense reward terms): recorded
     with a placeholder at the reset; --hold-steps cuts each episode K steps after its first success."""
