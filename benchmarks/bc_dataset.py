@@ -31,7 +31,6 @@ import os
 import shlex
 import subprocess
 import sys
-import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -109,16 +108,14 @@ def _rel(path: Path) -> str:
         return str(path)
 
 
-def _run(cmd: list[str], log: Path) -> float:
-    """Run ``python cmd`` in the repository, its output to ``log``; its wall time in seconds."""
+def _run(cmd: list[str], log: Path) -> None:
+    """Run ``python cmd`` in the repository, its output to ``log``."""
     log.parent.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     with open(log, "w") as f:
         rc = subprocess.run([sys.executable, *cmd], cwd=ROOT, stdout=f, stderr=subprocess.STDOUT, env=env).returncode
     if rc != 0:
         raise RuntimeError(f"`python {shlex.join(cmd)}` exited with {rc}; its output: {log}")
-    return time.perf_counter() - t0
 
 
 def _job(env_id: str, seed: int, arm: str, args: argparse.Namespace) -> dict[str, Any]:
@@ -128,7 +125,7 @@ def _job(env_id: str, seed: int, arm: str, args: argparse.Namespace) -> dict[str
     tag = f"{env_id}_s{seed}"
     out = work / f"{tag}_{arm}"
     commands = []
-    wall = 0.0
+    ran = []  # what this call ran (the rest it found done)
     if arm == "dataset":
         name = f"bc-bench/{env_id.lower()}-s{seed}-v0"
         data_dir = work / "datasets"
@@ -137,13 +134,15 @@ def _job(env_id: str, seed: int, arm: str, args: argparse.Namespace) -> dict[str
         collect += ["--dataset", name, "--data-dir", _rel(data_dir)]
         commands.append(collect)
         if not (data_dir / name).exists():
-            wall += _run(collect, work / "logs" / f"{tag}_collect.log")
+            _run(collect, work / "logs" / f"{tag}_collect.log")
+            ran.append("collect")
         train = _train_cmd(env_id, seed, out, f"dataset:{name}", args) + ["--data-dir", _rel(data_dir)]
     else:
         train = _train_cmd(env_id, seed, out, "bc", args)
     commands.append(train)
     if not (out / "policy.json").exists():
-        wall += _run(train, work / "logs" / f"{tag}_{arm}.log")
+        _run(train, work / "logs" / f"{tag}_{arm}.log")
+        ran.append("train")
     meta = json.loads((out / "policy.json").read_text())
     ev = meta["evaluation"]
     return {
@@ -154,7 +153,8 @@ def _job(env_id: str, seed: int, arm: str, args: argparse.Namespace) -> dict[str
         "episodes": int(ev["n_episodes"]),
         "test_seeds": ev["seeds"],
         "demo_steps": meta["teacher_env_steps"] if arm == "fresh" else (meta.get("dataset") or {}).get("steps"),
-        "wall_s": round(wall, 1),
+        "train_wall_s": meta["wall_s"],  # the training's own wall time (its policy.json)
+        "ran": ran,
         "commands": ["python " + shlex.join(c) for c in commands],
     }
 

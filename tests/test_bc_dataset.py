@@ -56,7 +56,8 @@ def test_a_tiny_benchmark_runs_both_arms_and_reuses_its_runs(tmp_path: Path) -> 
     # again: the runs exist, nothing is trained or collected, the same result
     assert B.main(argv) == 0
     again = json.loads(out.read_text())["results"]["GantryReach-v0"]
-    assert [r["wall_s"] for arm in B.ARMS for r in again[arm]["runs"]] == [0.0, 0.0]
+    assert [r["ran"] for arm in B.ARMS for r in s[arm]["runs"]] == [["train"], ["collect", "train"]]
+    assert [r["ran"] for arm in B.ARMS for r in again[arm]["runs"]] == [[], []]
     assert again["difference"] == s["difference"]
 
 
