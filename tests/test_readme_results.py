@@ -18,7 +18,7 @@ import re
 from typing import Any
 
 import pytest
-from readme_tables import README, printed_number, readme_lines, table_cells
+from readme_tables import README, printed_number, readme_lines, readme_lines_under, table_cells
 
 ROOT = README.parent
 RUN = re.compile(r"`runs/([A-Za-z0-9_]+)`")
@@ -184,7 +184,9 @@ def test_every_scripted_row_is_a_comparisons_scripted_entry(cells: list[str]) ->
 PER_SEED = re.compile(r"^[01]\.\d{3}(?:, [01]\.\d{3})+$")
 # "0.988 (0.98–1.00)", from 5 seeds on with the IQM: "0.988 (0.98–1.00), IQM 0.992"
 SEED_SUCCESS = re.compile(rf"^\**{RATE}\**{CI}\)(?:, IQM (?P<iqm>[01]\.\d{{3}}))?$")
-SEED_ROWS = [cells for cells in TABLE_ROWS if any(PER_SEED.match(c) for c in cells)]  # those with a "per seed" cell
+BC_DATASET_ROWS = {tuple(table_cells(ln)) for ln in readme_lines_under("Datasets (Minari)") if ln.startswith("|")}
+#: those with a "per seed" cell; not the BC benchmark's table (tests/test_bc_dataset.py holds it to its result)
+SEED_ROWS = [c for c in TABLE_ROWS if any(PER_SEED.match(x) for x in c) and tuple(c) not in BC_DATASET_ROWS]
 GROUP_ENTRIES = [e for e in COMPARISONS if e.get("n_seeds", 1) > 1]  # the comparisons' rows of several seeds
 
 
