@@ -16,9 +16,9 @@ Each policy's held-out success (seeds 10000..10199, 200 episodes) is read from i
 Per arm: the mean over the seeds with its 95 % interval across them (``train.compare.across_seeds``);
 and the difference of the means (dataset − fresh) with a Welch 95 % interval. The runs and datasets go
 under ``--work`` (default ``runs/bc_dataset``, git-ignored); a run whose ``policy.json`` exists is not
-run again, so an interrupted benchmark continues where it stopped. Prints a Markdown table under a
-line naming the machine and the command; writes ``benchmarks/results/bc_dataset.json`` atomically
-with every command it ran.
+run again, so an interrupted benchmark continues where it stopped (a run it interrupted starts again).
+Prints a Markdown table under a line naming the machine and the command; writes
+``benchmarks/results/bc_dataset.json`` atomically with every command it ran.
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ import json
 import math
 import os
 import shlex
+import shutil
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -141,6 +142,8 @@ def _job(env_id: str, seed: int, arm: str, args: argparse.Namespace) -> dict[str
         train = _train_cmd(env_id, seed, out, "bc", args)
     commands.append(train)
     if not (out / "policy.json").exists():
+        if out.exists():  # a run interrupted before it saved its policy: started again, from nothing
+            shutil.rmtree(out)
         _run(train, work / "logs" / f"{tag}_{arm}.log")
         ran.append("train")
     meta = json.loads((out / "policy.json").read_text())

@@ -37,6 +37,9 @@ def test_welch_interval_by_hand() -> None:
 def test_a_tiny_benchmark_runs_both_arms_and_reuses_its_runs(tmp_path: Path) -> None:
     work, out = tmp_path / "work", tmp_path / "bc.json"
     argv = ["--envs", "GantryReach-v0", "--seeds", "3", "--workers", "2", "--work", str(work), "--out", str(out), *TINY]
+    interrupted = work / "GantryReach-v0_s3_fresh" / "checkpoints"  # as a killed run leaves it: no policy.json
+    interrupted.mkdir(parents=True)
+    (interrupted / "state.json").write_text("{}")
     assert B.main(argv) == 0
     result = json.loads(out.read_text())
     assert result["recipes"]["GantryReach-v0"]["demo_episodes"] == 2
