@@ -36,8 +36,6 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from benchmarks.machine import ROOT, command_line, machine_label, table_header
 from gantry_env.fileio import write_json_atomic
 
@@ -52,19 +50,11 @@ RESULTS = ROOT / "benchmarks" / "results" / "bc_dataset.json"
 ARMS = ("fresh", "dataset")
 
 
-def recipe(env_id: str, teacher_opts: list[str]) -> dict[str, Any]:
+def recipe(env_id: str, teacher_opt: list[str]) -> dict[str, Any]:
     """The teacher options ``train.train`` resolves for ``env_id`` (defaults, YAML, ``--teacher-opt``)."""
-    from train.train import TEACHER_DEFAULTS, TrainError, load_hyperparams
+    from train.train import load_hyperparams, teacher_options
 
-    cfg = {**TEACHER_DEFAULTS, **(load_hyperparams(ALGO, env_id).get("teacher") or {})}
-    for item in teacher_opts:
-        if "=" not in item:
-            raise TrainError(f"--teacher-opt expects KEY=VALUE; got {item!r}")
-        key, value = item.split("=", 1)
-        if key not in TEACHER_DEFAULTS:
-            raise TrainError(f"unknown --teacher-opt {key!r}; valid: {sorted(TEACHER_DEFAULTS)}")
-        cfg[key] = yaml.safe_load(value)
-    return cfg
+    return teacher_options(env_id, load_hyperparams(ALGO, env_id).get("teacher"), teacher_opt)
 
 
 def welch(a: list[float], b: list[float]) -> dict[str, Any]:
@@ -119,9 +109,9 @@ def _run(cmd: list[str], log: Path) -> None:
         raise RuntimeError(f"`python {shlex.join(cmd)}` exited with {rc}; its output: {log}")
 
 
-def _job(env_id: str, seed: int, arm: str, args: argparse.Namespace) -> dict[str, Any]:
-    """One arm of one seed: (collect the dataset, then) train, and the run's held-out result."""
-    cfg = recipe(env_id, args.teacher_opt)
+def _job(env_id: str, seed: int, arm: str, cfg: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
+    """One arm of one seed (``cfg``: the env id's :func:`recipe`): (collect the dataset, then) train, and
+    the run's held-out result."""
     work = Path(args.work)
     tag = f"{env_id}_s{seed}"
     out = work / f"{tag}_{arm}"
@@ -221,9 +211,8 @@ def main(argv: list[str] | None = None) -> int:
     from train.sb3io import software_versions
     from train.train import TrainError
 
-    try:
-        for env_id in args.envs:
-            recipe(env_id, args.teacher_opt)  # unknown ids and options fail here, before any run
+    try:  # unknown ids and options fail here, before any run
+        recipes = {e: recipe(e, args.teacher_opt) for e in args.envs}
     except TrainError as e:
         p.error(str(e))
     if args.workers < 1:
@@ -233,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     seeds = {e: args.seeds or list(range(SEEDS.get(e, DEFAULT_SEEDS))) for e in args.envs}
     jobs = [(e, s, arm) for e in args.envs for s in seeds[e] for arm in ARMS]
     with ThreadPoolExecutor(args.workers) as pool:
-        rows = list(pool.map(lambda j: _job(j[0], j[1], j[2], args), jobs))
+        rows = list(pool.map(lambda j: _job(j[0], j[1], j[2], recipes[j[0]], args), jobs))
     summary = summarize(rows)
     result = {
         "benchmark": "bc_dataset",
@@ -242,11 +231,8 @@ def main(argv: list[str] | None = None) -> int:
         "command": command_line("benchmarks.bc_dataset", argv),
         "algo": ALGO,
         "recipes": {
-            e: {
-                k: recipe(e, args.teacher_opt)[k]
-                for k in ("demo_episodes", "hold_steps", "bc_updates", "final_updates")
-            }
-            for e in args.envs
+            e: {k: cfg[k] for k in ("demo_episodes", "hold_steps", "bc_updates", "final_updates")}
+            for e, cfg in recipes.items()
         },
         "dataset_seed0": DATASET_SEED0,
         "software": software_versions(),

@@ -17,7 +17,6 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-import yaml
 from readme_tables import README, readme_lines
 
 pytest.importorskip("stable_baselines3")
@@ -62,27 +61,21 @@ def test_the_commands_are_found() -> None:
     assert {"runs/pnp_sac_dagger_hold", "runs/rack_sac_dagger_ref_s2", "runs/reach_ppo_v1_s0"} <= runs, runs
 
 
-def _resolved(argv: list[str]) -> dict[str, Any]:
-    """What ``train.train`` would run with ``argv``: the fields a run's ``policy.json`` records."""
-    a = T.build_parser().parse_args(argv)
-    hp = T.load_hyperparams(a.algo, a.env, a.hp, Path(a.hyperparams) if a.hyperparams else None)
-    teacher = {**T.TEACHER_DEFAULTS, **(hp.pop("teacher", None) or {})}
-    for item in a.teacher_opt or []:
-        key, value = item.split("=", 1)
-        teacher[key] = yaml.safe_load(value)
-    teacher["gates"] = T.teacher_gates(a.env, teacher["gates"])
-    env_kwargs = dict(hp.pop("env_kwargs", None) or {})
-    for key in T.SPECIAL_KEYS:
-        hp.pop(key, None)
+def _resolved(argv: list[str], scratch: Path) -> dict[str, Any]:
+    """What ``train.train`` would run with ``argv``: its ``Run``'s resolved options, the fields a run's
+    ``policy.json`` records. ``--out`` goes to ``scratch``: a local checkpoint of the run stops no one."""
+    i = argv.index("--out") + 1
+    args = T.build_parser().parse_args([*argv[:i], str(scratch / "run"), *argv[i + 1 :]])
+    run = T.Run(args, argv)
     return {
-        "algo": a.algo,
-        "env_id": a.env,
-        "seed": a.seed,
-        "budget_env_steps": a.timesteps,
-        "control_type": a.control_type or env_kwargs.get("control_type", "ee"),
-        "teacher": a.teacher,
-        "teacher_options": teacher if a.teacher != "none" else None,
-        "hyperparams": hp,
+        "algo": args.algo,
+        "env_id": args.env,
+        "seed": args.seed,
+        "budget_env_steps": args.timesteps,
+        "control_type": run.env_kwargs["control_type"],
+        "teacher": args.teacher,
+        "teacher_options": run.teacher_cfg if run.mode != "none" else None,
+        "hyperparams": run.hp,
     }
 
 
@@ -109,10 +102,10 @@ def _recorded(meta: dict[str, Any]) -> dict[str, Any]:
 
 
 @pytest.mark.parametrize("argv", [argv for _, argv in COMMANDS], ids=[f"line{n}-{_out(argv)}" for n, argv in COMMANDS])
-def test_a_readme_command_makes_its_run(argv: list[str]) -> None:
+def test_a_readme_command_makes_its_run(argv: list[str], tmp_path: Path) -> None:
     out = _out(argv)
     meta = json.loads((ROOT / out / "policy.json").read_text())
-    want, got = _recorded(meta), _resolved(argv)
+    want, got = _recorded(meta), _resolved(argv, tmp_path)
     # an extractor option README sets to null that the run does not record was added after the run, null
     # being the behaviour before it (rack_frame's q_ref_start: null, the first rack-frame features)
     kw = got["hyperparams"].get("policy_kwargs", {}).get("features_extractor_kwargs")

@@ -243,6 +243,8 @@ def test_no_finetune_stops_after_teacher(tmp_path: Path) -> None:
         (["--algo", "ppo", "--env", "GantryReachDense-v0", "--env-threads", "0"], "--env-threads must be a positive"),
         (["--algo", "sac", "--env", "GantryStack-v1", "--teacher-opt", "gates={yaw: 0.1}"], "unknown gate(s) ['yaw']"),
         (["--algo", "sac", "--env", "GantryStack-v1", "--teacher-opt", "gates=0.1"], "gates must be a mapping"),
+        (["--algo", "sac", "--env", "GantryReach-v0", "--teacher-opt", "hold_steps"], "expects KEY=VALUE"),
+        (["--algo", "sac", "--env", "GantryReach-v0", "--teacher-opt", "hold=3"], "unknown --teacher-opt"),
         (
             [
                 "--algo",

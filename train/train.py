@@ -141,6 +141,23 @@ def teacher_gates(env_id: str, gates: Any) -> dict[str, float]:
         raise TrainError(f"teacher option gates: {e}") from None
 
 
+def teacher_options(
+    env_id: str, yaml_teacher: Mapping[str, Any] | None, teacher_opt: list[str] | None
+) -> dict[str, Any]:
+    """The teacher's options of a run: ``TEACHER_DEFAULTS``, then the YAML entry's ``teacher:``, then each
+    ``--teacher-opt KEY=VALUE`` (a YAML value); the gates checked (:func:`teacher_gates`)."""
+    cfg = {**TEACHER_DEFAULTS, **(yaml_teacher or {})}
+    for item in teacher_opt or []:
+        if "=" not in item:
+            raise TrainError(f"--teacher-opt expects KEY=VALUE; got {item!r}")
+        key, value = item.split("=", 1)
+        if key not in TEACHER_DEFAULTS:
+            raise TrainError(f"unknown --teacher-opt {key!r}; valid: {sorted(TEACHER_DEFAULTS)}")
+        cfg[key] = yaml.safe_load(value)
+    cfg["gates"] = teacher_gates(env_id, cfg["gates"])
+    return cfg
+
+
 # --- evaluation ---------------------------------------------------------------------------------
 def evaluate(model: Any, env_id: str, env_kwargs: dict[str, Any], n_episodes: int, seed0: int) -> dict[str, float]:
     """Success rate etc. of a policy (``predict``) on seeds seed0..seed0+n-1 (deterministic actions)."""
@@ -261,13 +278,7 @@ class Run:
         if args.control_type:
             self.env_kwargs["control_type"] = args.control_type
         self.env_kwargs.setdefault("control_type", "ee")
-        self.teacher_cfg = {**TEACHER_DEFAULTS, **(self.hp.pop("teacher", None) or {})}
-        for item in args.teacher_opt or []:
-            k, v = item.split("=", 1)
-            if k not in TEACHER_DEFAULTS:
-                raise TrainError(f"unknown --teacher-opt {k!r}; valid: {sorted(TEACHER_DEFAULTS)}")
-            self.teacher_cfg[k] = yaml.safe_load(v)
-        self.teacher_cfg["gates"] = teacher_gates(args.env, self.teacher_cfg["gates"])
+        self.teacher_cfg = teacher_options(args.env, self.hp.pop("teacher", None), args.teacher_opt)
         warmup = self.teacher_cfg["critic_warmup_rollouts"]
         if isinstance(warmup, bool) or not isinstance(warmup, int) or warmup < 0:
             raise TrainError(f"teacher option critic_warmup_rollouts must be a non-negative integer; got {warmup!r}")
