@@ -1,9 +1,9 @@
 """The repository's Markdown stands on its own: every link and image points at a file in it.
 
 A moved or deleted plot, a renamed doc, a curve that a README table shows but no run wrote, or a link
-to a page outside the repository fails here. So does an absolute path of a machine (a home or work
-directory) in any tracked text file: a log copied with its interpreter's path, a result file that
-records where it was written.
+to a page outside the repository fails here. So does an absolute path of the machine in any tracked text
+file (the checkout's folder, the user's home, an interpreter's ``site-packages``): a log copied with its
+interpreter's warnings, a result file that records where it was written.
 """
 
 from __future__ import annotations
@@ -35,7 +35,9 @@ def _markdown_files() -> list[Path]:
 
 MARKDOWN = _markdown_files()
 LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")  # [text](target) and ![alt](target)
-MACHINE_PATH = r"(/home/|/Users/|/work/|/root/|[A-Za-z]:\\Users\\)"
+#: an absolute path into a Python environment, "/.../site-packages/" (an interpreter's warning copied into a
+#: log; POSIX ERE for git grep)
+SITE_PACKAGES = r"(^|[^[:alnum:]_.~])/[^[:space:]\"'()]+/site-packages/"
 
 
 def test_the_docs_are_found() -> None:
@@ -80,14 +82,37 @@ def test_the_link_check_can_fail(tmp_path: Path) -> None:
     assert sum(len(_links(p)) for p in MARKDOWN) > 20
 
 
-@pytest.mark.skipif(shutil.which("git") is None or not (ROOT / ".git").exists(), reason="not a git checkout")
+def _machine_paths(repo: Path) -> list[str]:
+    """The lines of ``repo``'s tracked text files (this file aside: its examples) that name an absolute
+    path of this machine: the checkout's own folder, the user's home, an interpreter's ``site-packages``."""
+    home = Path.home()
+    mine = [str(repo.resolve()) + os.sep, *([str(home) + os.sep] if home != Path(home.anchor) else [])]
+    grep = ["git", "grep", "-n", "-I"]
+    spec = ["--", ".", ":!tests/test_docs.py"]
+    out = []
+    for args in (["-F", *(a for p in mine for a in ("-e", p))], ["-E", "-e", SITE_PACKAGES]):
+        found = subprocess.run([*grep, *args, *spec], cwd=repo, capture_output=True, text=True, check=False)
+        assert found.returncode in (0, 1), found.stderr  # 1: nothing found
+        out += found.stdout.splitlines()
+    return out
+
+
+HAS_GIT = shutil.which("git") is not None
+
+
+@pytest.mark.skipif(not HAS_GIT, reason="no git")
+def test_the_machine_path_check_can_fail(tmp_path: Path) -> None:
+    repo = tmp_path / "repo"
+    repo.mkdir()
+    lines = [f"{Path.home()}/x", f"{repo.resolve()}/runs", "/opt/py/lib/python3.11/site-packages/gymnasium/core.py:1"]
+    clean = ["site-packages/gymnasium/core.py", "~/.minari/datasets", "runs/x/train.log"]
+    (repo / "a.log").write_text("\n".join(lines + clean) + "\n")
+    subprocess.run(["git", "init", "-q"], cwd=repo, check=True)
+    subprocess.run(["git", "add", "a.log"], cwd=repo, check=True)
+    assert sorted(_machine_paths(repo)) == sorted(f"a.log:{i}:{t}" for i, t in enumerate(lines, 1))
+
+
+@pytest.mark.skipif(not HAS_GIT or not (ROOT / ".git").exists(), reason="not a git checkout")
 def test_no_tracked_file_names_a_machines_path() -> None:
-    found = subprocess.run(
-        ["git", "grep", "-n", "-I", "-E", MACHINE_PATH, "--", ".", ":!tests/test_docs.py"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert found.returncode in (0, 1), found.stderr
-    assert found.returncode == 1, "absolute paths of a machine in tracked files:\n" + found.stdout[:3000]
+    bad = _machine_paths(ROOT)
+    assert not bad, "absolute paths of this machine in tracked files:\n" + "\n".join(bad[:30])
