@@ -197,7 +197,7 @@ def markdown(summary: dict[str, Any], argv: list[str] | None) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m benchmarks.bc_dataset", description=__doc__.split("\n")[0])
     p.add_argument("--envs", nargs="+", default=list(ENVS), help="env ids (default: %(default)s)")
     p.add_argument("--seeds", nargs="+", type=int, default=None, help="training seeds of every env id (default: SEEDS)")
@@ -207,6 +207,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--teacher-opt", action="append", default=[], metavar="KEY=VALUE", help="as train.train's")
     p.add_argument("--eval-episodes", type=int, default=50, help="validation episodes (train.train's default)")
     p.add_argument("--test-episodes", type=int, default=200, help="held-out episodes (train.train's default)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = build_parser()
     args = p.parse_args(argv)
     from train.sb3io import software_versions
     from train.train import TrainError

@@ -6,6 +6,10 @@ resolve to what that run recorded: the algorithm, env id, seed and budget, the c
 hyperparameter (the YAML entry with the command's ``--hp``) and every teacher option (the YAML's
 ``teacher:`` with the command's ``--teacher-opt``). A YAML default changed after a run was trained
 fails here until README's command spells out what the run used.
+
+Every other ``python -m`` command README shows must parse with its module's parser today (a renamed or
+removed option fails), and a ``train.compare --only ...`` command's result file and output folder must
+be committed and hold rows of exactly the runs it names.
 """
 
 from __future__ import annotations
@@ -21,14 +25,26 @@ from readme_tables import README, readme_lines
 
 pytest.importorskip("stable_baselines3")
 
+from benchmarks import bc_dataset  # noqa: E402
+from train import collect, compare, evaluate, sweep  # noqa: E402
 from train import train as T  # noqa: E402
 
 ROOT = README.parent
 LOOP = re.compile(r"^for (\w+) in ([\w ]+); do (.*?);? done$")
 
 
-def _commands() -> list[tuple[int, list[str]]]:
-    """(README line, argv after ``python -m train.train``) of every train.train command in README."""
+def _unbracket(word: str) -> str:
+    """``[--seed`` -> ``--seed``, ``0]`` -> ``0`` (an optional part of a README command); other words as they are."""
+    if word.startswith("[--"):
+        word = word[1:]
+    return word[:-1] if word.endswith("]") and "[" not in word else word
+
+
+def _readme_commands() -> list[tuple[int, str, list[str]]]:
+    """(README line, module, argv after ``python -m MODULE``) of every ``python -m`` command README shows
+        in a code block (``.venv/bin/python`` as well). A ``for s in 1 2; do ...; done`` loop gives one
+        command per value; optional words in brackets, ``[--seed 0]``, are taken as given. A synopsis, a line
+    with alternatives (``--algo ppo|sac|tqc``), is not a command."""
     lines = list(readme_lines())
     out = []
     i = 0
@@ -41,12 +57,21 @@ def _commands() -> list[tuple[int, list[str]]]:
         m = LOOP.match(line)
         bodies = [m.group(3).replace(f"${m.group(1)}", v) for v in m.group(2).split()] if m else [line]
         for body in bodies:
-            if not body.startswith("python -m train.train "):  # prose, other commands
+            body = body.removeprefix(".venv/bin/")
+            if not body.startswith("python -m "):  # prose, other commands
                 continue
-            words = shlex.split(body, comments=True)
-            if words[:3] == ["python", "-m", "train.train"]:
-                out.append((n, words[3:]))
+            words = [_unbracket(w) for w in shlex.split(body, comments=True)]
+            if not any("|" in w and not w.startswith("{") for w in words):  # a synopsis: --algo ppo|sac|tqc
+                out.append((n, words[2], words[3:]))
     return out
+
+
+READMES_COMMANDS = _readme_commands()
+
+
+def _commands() -> list[tuple[int, list[str]]]:
+    """(README line, argv after ``python -m train.train``) of every train.train command in README."""
+    return [(n, argv) for n, module, argv in READMES_COMMANDS if module == "train.train"]
 
 
 def _out(argv: list[str]) -> str:
@@ -121,3 +146,64 @@ def test_a_readme_command_makes_its_run(argv: list[str], tmp_path: Path) -> None
             keys = set(want[k]) | set(got[k])
             diff[k] = {x: (want[k].get(x), got[k].get(x)) for x in keys if want[k].get(x) != got[k].get(x)}
     assert not diff, f"README's command for {out} would not make it today (recorded, README's): {diff}"
+
+
+#: the parser of each module README shows commands of
+PARSERS = {
+    "train.train": T.build_parser,
+    "train.compare": compare.build_parser,
+    "train.evaluate": evaluate.build_parser,
+    "train.collect": collect.build_parser,
+    "train.sweep": sweep.build_parser,
+    "benchmarks.bc_dataset": bc_dataset.build_parser,
+}
+
+
+def test_every_readme_command_is_found() -> None:
+    modules = {module for _, module, _ in READMES_COMMANDS}
+    assert modules == set(PARSERS), f"README shows commands of {sorted(modules)}; this test parses {sorted(PARSERS)}"
+
+
+@pytest.mark.parametrize(
+    ("module", "argv"),
+    [(module, argv) for _, module, argv in READMES_COMMANDS],
+    ids=[f"line{n}-{module}" for n, module, _ in READMES_COMMANDS],
+)
+def test_a_readme_command_parses(module: str, argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    """Every command README shows is one its module takes today: a renamed or removed option fails here."""
+    try:
+        PARSERS[module]().parse_args(argv)
+    except SystemExit:
+        pytest.fail(f"README's python -m {module} {shlex.join(argv)}: {capsys.readouterr().err.strip()}")
+
+
+def _option(argv: list[str], name: str) -> list[str]:
+    """The words after option ``name`` up to the next option (empty if it is not given)."""
+    if name not in argv:
+        return []
+    rest = argv[argv.index(name) + 1 :]
+    return rest[: next((i for i, w in enumerate(rest) if w.startswith("--")), len(rest))]
+
+
+COMPARES = [(n, argv) for n, module, argv in READMES_COMMANDS if module == "train.compare" and "--only" in argv]
+
+
+def test_the_compare_commands_are_found() -> None:
+    assert len(COMPARES) >= 8, COMPARES
+
+
+@pytest.mark.parametrize("argv", [argv for _, argv in COMPARES], ids=[f"line{n}" for n, _ in COMPARES])
+def test_a_compare_commands_results_are_committed_and_of_its_runs(argv: list[str]) -> None:
+    """A README ``train.compare --only ...`` command's result file and output folder are committed and
+    hold rows of exactly the runs it names (one row per run, or one row of a run's training seeds)."""
+    only = set(_option(argv, "--only"))
+    args = compare.build_parser().parse_args(argv)
+    for path in (ROOT / args.results, ROOT / args.out / "comparison.json"):
+        assert path.is_file(), f"README's train.compare command writes {path.relative_to(ROOT)}, not committed"
+        data = json.loads(path.read_text())
+        rows = data["rows"] if isinstance(data, dict) else data
+        runs = {r for row in rows if row["policy"] != "scripted IK" for r in row.get("runs") or [row["policy"]]}
+        where = path.relative_to(ROOT)
+        assert runs == only, f"{where} holds runs {sorted(runs)}; README's command names {sorted(only)}"
+        if isinstance(data, dict):
+            assert data["episodes"] == args.episodes and data["seeds"][0] == args.seed, path

@@ -269,7 +269,7 @@ def _save_fig(fig: Any, path: Path) -> None:
     plt.close(fig)
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m train.compare", description=__doc__.split("\n")[0])
     p.add_argument("--runs", default="runs", help="folder of run directories (each with policy.zip + policy.json)")
     p.add_argument("--only", nargs="*", default=None, help="run names to include (default: all)")
@@ -278,7 +278,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--num-envs", type=int, default=1, help="worlds of the vector env per evaluation (same results)")
     p.add_argument("--out", default="runs/compare")
     p.add_argument("--results", default=str(ROOT / "benchmarks" / "results" / "training.json"))
-    args = p.parse_args(argv)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
     if args.episodes < 1:
         print(f"error: --episodes must be >= 1; got {args.episodes}", file=sys.stderr)
         return 2
