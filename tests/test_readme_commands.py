@@ -42,8 +42,8 @@ def _unbracket(word: str) -> str:
 
 def _readme_commands() -> list[tuple[int, str, list[str]]]:
     """(README line, module, argv after ``python -m MODULE``) of every ``python -m`` command README shows
-        in a code block (``.venv/bin/python`` as well). A ``for s in 1 2; do ...; done`` loop gives one
-        command per value; optional words in brackets, ``[--seed 0]``, are taken as given. A synopsis, a line
+    in a code block (``.venv/bin/python`` as well). A ``for s in 1 2; do ...; done`` loop gives one
+    command per value; optional words in brackets, ``[--seed 0]``, are taken as given. A synopsis, a line
     with alternatives (``--algo ppo|sac|tqc``), is not a command."""
     lines = list(readme_lines())
     out = []
@@ -177,14 +177,6 @@ def test_a_readme_command_parses(module: str, argv: list[str], capsys: pytest.Ca
         pytest.fail(f"README's python -m {module} {shlex.join(argv)}: {capsys.readouterr().err.strip()}")
 
 
-def _option(argv: list[str], name: str) -> list[str]:
-    """The words after option ``name`` up to the next option (empty if it is not given)."""
-    if name not in argv:
-        return []
-    rest = argv[argv.index(name) + 1 :]
-    return rest[: next((i for i, w in enumerate(rest) if w.startswith("--")), len(rest))]
-
-
 COMPARES = [(n, argv) for n, module, argv in READMES_COMMANDS if module == "train.compare" and "--only" in argv]
 
 
@@ -196,8 +188,8 @@ def test_the_compare_commands_are_found() -> None:
 def test_a_compare_commands_results_are_committed_and_of_its_runs(argv: list[str]) -> None:
     """A README ``train.compare --only ...`` command's result file and output folder are committed and
     hold rows of exactly the runs it names (one row per run, or one row of a run's training seeds)."""
-    only = set(_option(argv, "--only"))
     args = compare.build_parser().parse_args(argv)
+    only = set(args.only)
     for path in (ROOT / args.results, ROOT / args.out / "comparison.json"):
         assert path.is_file(), f"README's train.compare command writes {path.relative_to(ROOT)}, not committed"
         data = json.loads(path.read_text())
