@@ -7,16 +7,18 @@ hyperparameter (the YAML entry with the command's ``--hp``) and every teacher op
 ``teacher:`` with the command's ``--teacher-opt``). A YAML default changed after a run was trained
 fails here until README's command spells out what the run used.
 
-Every other ``python -m`` command README shows must parse with its module's parser today (a renamed or
-removed option fails), and a ``train.compare --only ...`` command's result file and output folder must
-be committed and hold rows of exactly the runs it names.
+Every other ``python -m`` command README shows must parse with its module's parser today, options by
+their whole names (a renamed, removed or abbreviated option fails), and a ``train.compare --only ...``
+command's result file and output folder must be committed and hold rows of exactly the runs it names.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import re
 import shlex
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -90,7 +92,7 @@ def _resolved(argv: list[str], scratch: Path) -> dict[str, Any]:
     """What ``train.train`` would run with ``argv``: its ``Run``'s resolved options, the fields a run's
     ``policy.json`` records. ``--out`` goes to ``scratch``: a local checkpoint of the run stops no one."""
     i = argv.index("--out") + 1
-    args = T.build_parser().parse_args([*argv[:i], str(scratch / "run"), *argv[i + 1 :]])
+    args = PARSERS["train.train"]().parse_args([*argv[:i], str(scratch / "run"), *argv[i + 1 :]])
     run = T.Run(args, argv)
     return {
         "algo": args.algo,
@@ -148,14 +150,26 @@ def test_a_readme_command_makes_its_run(argv: list[str], tmp_path: Path) -> None
     assert not diff, f"README's command for {out} would not make it today (recorded, README's): {diff}"
 
 
-#: the parser of each module README shows commands of
+def _strict(build: Callable[[], argparse.ArgumentParser]) -> Callable[[], argparse.ArgumentParser]:
+    """``build``'s parser taking options by their whole names only: a README command that abbreviates one
+    (``--hold 100`` for ``--hold-steps``) works today but breaks once another option shares the prefix."""
+
+    def strict() -> argparse.ArgumentParser:
+        parser = build()
+        parser.allow_abbrev = False
+        return parser
+
+    return strict
+
+
+#: the parser of each module README shows commands of, options by whole names
 PARSERS = {
-    "train.train": T.build_parser,
-    "train.compare": compare.build_parser,
-    "train.evaluate": evaluate.build_parser,
-    "train.collect": collect.build_parser,
-    "train.sweep": sweep.build_parser,
-    "benchmarks.bc_dataset": bc_dataset.build_parser,
+    "train.train": _strict(T.build_parser),
+    "train.compare": _strict(compare.build_parser),
+    "train.evaluate": _strict(evaluate.build_parser),
+    "train.collect": _strict(collect.build_parser),
+    "train.sweep": _strict(sweep.build_parser),
+    "benchmarks.bc_dataset": _strict(bc_dataset.build_parser),
 }
 
 
@@ -188,7 +202,7 @@ def test_the_compare_commands_are_found() -> None:
 def test_a_compare_commands_results_are_committed_and_of_its_runs(argv: list[str]) -> None:
     """A README ``train.compare --only ...`` command's result file and output folder are committed and
     hold rows of exactly the runs it names (one row per run, or one row of a run's training seeds)."""
-    args = compare.build_parser().parse_args(argv)
+    args = PARSERS["train.compare"]().parse_args(argv)
     only = set(args.only)
     for path in (ROOT / args.results, ROOT / args.out / "comparison.json"):
         assert path.is_file(), f"README's train.compare command writes {path.relative_to(ROOT)}, not committed"
