@@ -8,7 +8,9 @@ the held-out seeds 10000..10199 (200 episodes): by a ``train.compare`` output
 fails here. The scripted controller's row of such a table must print what the table's own
 ``train.compare`` command measured for it (a changed expert fails here until the comparison is re-run).
 A row of several training seeds (a "per seed" cell, "0.915, 1.000, 0.965") must print a comparison's row
-of several seeds: its number of seeds, mean, interval across the seeds and each seed's success.
+of several seeds: its number of seeds, mean, interval across the seeds and each seed's success, and in
+the cells after "per seed" its steps to success (the mean of the seeds' medians, "–" where none
+succeeded), env steps and wall per seed (the means over the seeds).
 """
 
 from __future__ import annotations
@@ -182,6 +184,9 @@ def test_every_scripted_row_is_a_comparisons_scripted_entry(cells: list[str]) ->
 
 
 PER_SEED = re.compile(r"^[01]\.\d{3}(?:, [01]\.\d{3})+$")
+# the cells after "per seed": steps to success "15" or "–", env steps "3,481,604 (mean)", wall "121.4 min (...)"
+SEED_ENV_STEPS = re.compile(r"^(?P<n>\d{1,3}(?:,\d{3})*)(?: \(mean\))?$")
+SEED_WALL = re.compile(r"^(?P<min>\d+(?:\.\d)?) min\b")
 # "0.988 (0.98–1.00)", from 5 seeds on with the IQM: "0.988 (0.98–1.00), IQM 0.992"
 SEED_SUCCESS = re.compile(rf"^\**{RATE}\**{CI}\)(?:, IQM (?P<iqm>[01]\.\d{{3}}))?$")
 BC_DATASET_ROWS = {tuple(table_cells(ln)) for ln in readme_lines_under("Datasets (Minari)") if ln.startswith("|")}
@@ -198,12 +203,16 @@ def test_readme_has_the_seed_rows() -> None:
 def test_a_seed_rows_numbers_are_what_train_compare_measured(cells: list[str]) -> None:
     """A row of several training seeds prints a comparison's row of that name: the number of seeds, the
     mean success with its 95 % interval across the seeds (and the IQM where the comparison has one: 5
-    seeds or more), and each seed's success in order."""
+    seeds or more), each seed's success in order, the steps to success, env steps and wall per seed."""
     per_seed = next(c for c in cells if PER_SEED.match(c))
-    success = cells[cells.index(per_seed) - 1]
-    n_seeds = cells[cells.index(per_seed) - 2]
+    i = cells.index(per_seed)
+    success, n_seeds = cells[i - 1], cells[i - 2]
+    steps, env_steps, wall = cells[i + 1 : i + 4]
     m = SEED_SUCCESS.match(success)
     assert m is not None, f"{cells}: the cell before 'per seed' is no 'rate (lo–hi)'"
+    s, w = SEED_ENV_STEPS.match(env_steps), SEED_WALL.match(wall)
+    assert s is not None, f"{cells}: the env-steps cell {env_steps!r} is no '3,481,604' or '3,481,604 (mean)'"
+    assert w is not None, f"{cells}: the wall cell {wall!r} does not start with '121.4 min'"
     printed = [printed_number(x) for x in per_seed.split(", ")]
     line = " ".join(cells)
 
@@ -216,7 +225,21 @@ def test_a_seed_rows_numbers_are_what_train_compare_measured(cells: list[str]) -
             and _prints_rate(m, e)
             and (m["iqm"] is None) == (e["seeds_stats"]["iqm"] is None)
             and (m["iqm"] is None or printed_number(m["iqm"]).holds(e["seeds_stats"]["iqm"]))
+            and (
+                e["steps_to_success_median"] is None
+                if steps == "–"
+                else e["steps_to_success_median"] is not None
+                and printed_number(steps).holds(e["steps_to_success_median"])
+            )
+            and e["train_env_steps"] is not None
+            and printed_number(s["n"].replace(",", "")).holds(e["train_env_steps"])
+            and e["train_wall_s"] is not None
+            and printed_number(w["min"]).holds(e["train_wall_s"] / 60.0)
         )
 
-    measured = [(e["file"], e["policy"], e["seeds_stats"]["per_seed"], e["ci95"]) for e in GROUP_ENTRIES]
+    measured = [
+        (e["file"], e["policy"], e["seeds_stats"]["per_seed"], e["ci95"], e["steps_to_success_median"])
+        + (e["train_env_steps"], e["train_wall_s"])
+        for e in GROUP_ENTRIES
+    ]
     assert any(matches(e) for e in GROUP_ENTRIES), (cells, measured)
