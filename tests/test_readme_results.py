@@ -238,8 +238,15 @@ def test_a_seed_rows_numbers_are_what_train_compare_measured(cells: list[str]) -
         )
 
     measured = [
-        (e["file"], e["policy"], e["seeds_stats"]["per_seed"], e["ci95"], e["steps_to_success_median"])
-        + (e["train_env_steps"], e["train_wall_s"])
+        (
+            e["file"],
+            e["policy"],
+            e["seeds_stats"]["per_seed"],
+            e["ci95"],
+            e["steps_to_success_median"],
+            e["train_env_steps"],
+            e["train_wall_s"],
+        )
         for e in GROUP_ENTRIES
     ]
     assert any(matches(e) for e in GROUP_ENTRIES), (cells, measured)
