@@ -28,12 +28,13 @@ VECTOR_ENTRY_POINT = "gantry_env.envs.vector:GantryVectorEnv"
 
 #: (id stem, task, reward type, versions): adding a task is its file plus rows here. v0: the first
 #: release; v1: collisions like the real machine, boxes at any yaw, gripper orientation control,
-#: unstable physics reported (see the env's version history).
+#: unstable physics reported; v2: the two-state gripper and the staged dense rewards (see the env's
+#: version history).
 ENV_TABLE: tuple[tuple[str, type[Task], str, tuple[int, ...]], ...] = (
-    ("Reach", Reach, "sparse", (0, 1)),
-    ("ReachDense", Reach, "dense", (0, 1)),
-    ("PickAndPlace", PickAndPlace, "sparse", (0, 1)),
-    ("PickAndPlaceDense", PickAndPlace, "dense", (0, 1)),
+    ("Reach", Reach, "sparse", (0, 1, 2)),
+    ("ReachDense", Reach, "dense", (0, 1, 2)),
+    ("PickAndPlace", PickAndPlace, "sparse", (0, 1, 2)),
+    ("PickAndPlaceDense", PickAndPlace, "dense", (0, 1, 2)),
     ("Stack", Stack, "sparse", (1,)),
     ("StackDense", Stack, "dense", (1,)),
     ("RackRetrieve", RackRetrieve, "sparse", (1,)),

@@ -144,7 +144,9 @@ def test_sb3_check_env_no_warning(env_id: str, control_type: str) -> None:
 def test_spaces(env_id: str, control_type: str) -> None:
     env = make(env_id, control_type)
     version = env.spec.kwargs["version"]
-    n_act = {(0, "ee"): 4, (0, "joints"): 9, (1, "ee"): 5, (1, "ee_pose"): 7, (1, "joints"): 9}[version, control_type]
+    n_act = {(0, "ee"): 4, (0, "joints"): 9, (1, "ee"): 5, (1, "ee_pose"): 7, (1, "joints"): 9}[
+        min(version, 1), control_type
+    ]  # v2: v1's spaces
     assert env.action_space.shape == (n_act,)
     assert env.action_space.dtype == np.float32
     np.testing.assert_array_equal(env.action_space.low, -1.0)
@@ -503,6 +505,10 @@ def test_dense_reward_is_sum_of_terms(env_id: str, control_type: str) -> None:
         keys = {k for k in info if k.startswith("reward_")}
         assert keys == expected_keys
         assert r == pytest.approx(sum(info[k] for k in keys), abs=1e-12)
+        if u.task.staged:  # every stage in [0, its weight]
+            for t, w in u.task.weights.items():
+                assert -1e-12 <= info[f"reward_{t}"] <= w + 1e-12, (t, info[f"reward_{t}"])
+            continue
         assert r <= max(0.0, sum(info.get(k, 0.0) for k in bonuses)) + 1e-12
     assert len(set(rewards)) > 5, "a dense reward should vary along a rollout"
 

@@ -204,8 +204,8 @@ def test_bad_input_raises_and_changes_nothing() -> None:
 def test_make_vec_defaults_to_the_native_env_and_passes_the_limit() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # no "missing AutoresetMode metadata" or other warnings
-        env = gymnasium.make_vec("GantryPickAndPlaceDense-v1", num_envs=2)
+        env = gymnasium.make_vec("GantryPickAndPlaceDense-v2", num_envs=2)  # the newest: no "out of date" warning
     assert isinstance(env, GantryVectorEnv)
-    assert env.max_episode_steps == gymnasium.spec("GantryPickAndPlaceDense-v1").max_episode_steps
-    assert env.single_observation_space == gymnasium.make("GantryPickAndPlaceDense-v1").observation_space
+    assert env.max_episode_steps == gymnasium.spec("GantryPickAndPlaceDense-v2").max_episode_steps
+    assert env.single_observation_space == gymnasium.make("GantryPickAndPlaceDense-v2").observation_space
     env.close()

@@ -31,8 +31,8 @@ UNSTABLE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQVEL,
 )
 _UNSTABLE_INDEX = np.array([int(w) for w in UNSTABLE_WARNINGS])
-#: version -> the scene file the task's objects are added to (v1: collisions like the real machine)
-SCENE_FILES = {0: C.SCENE_XML, 1: C.SCENE_V1_XML}
+#: version -> the scene file the task's objects are added to (v1 and v2: collisions like the real machine)
+SCENE_FILES = {0: C.SCENE_XML, 1: C.SCENE_V1_XML, 2: C.SCENE_V1_XML}
 TARGET_RAMP_CHUNKS = 4  # servo targets move in 4 equal parts per control step (10 ms each)
 
 
@@ -293,6 +293,16 @@ class GantryEnv(MujocoEnv):
 
     def reset_model(self) -> dict[str, np.ndarray]:  # type: ignore[override]  # MujocoEnv's hook; reset() does the work
         return self._observe()[0]
+
+    def set_reset_distribution(self, **distribution: Any) -> dict[str, Any]:
+        """Draw the next resets from another distribution of the task's (e.g. a curriculum's stage; the
+        registered one where an argument is None or left out); a bad argument raises and changes nothing.
+        Through a vector env: ``env_method("set_reset_distribution", ...)``."""
+        setter = getattr(self.task, "set_reset_distribution", None)
+        if setter is None:
+            raise GantryValueError(f"task {self.task.name!r} has no reset distribution to set")
+        result: dict[str, Any] = setter(**distribution)
+        return result
 
     def check_reset_options(self, options: Mapping[str, Any] | None) -> None:
         """Raise GantryValueError if ``reset(options=...)`` would fail; changes nothing."""

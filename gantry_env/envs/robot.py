@@ -15,8 +15,12 @@ Control types (the table :data:`ACTION_SIZES`, by robot version):
 - ``"joints"``: displacements of the 8 joint targets, up to each axis's velocity limit times the
   control period, and the gripper.
 
-The gripper number (always last) is absolute: -1 closes (fingers' target 0 mm), +1 opens (40 mm per
-finger); its target moves at most ``GRIPPER_VELOCITY_LIMIT`` x 40 ms per step. Every target is
+The gripper number (always last), v0 and v1: absolute, -1 closes (fingers' target 0 mm), +1 opens
+(40 mm per finger); its target moves at most ``GRIPPER_VELOCITY_LIMIT`` x 40 ms per step. v2: a
+two-state gripper, as pneumatic ones are: a positive number opens it fully, any other closes it, and
+its target moves at ``GRIPPER_VELOCITY_LIMIT_V2`` (10 mm per step): any action holds it open or
+closed, so a policy (or random actions) that keeps the sign of one number keeps the gripper open,
+where v1's absolute number left it half closed, narrower than the box, for every action near 0. Every target is
 clipped to the joint ranges and rate-limited at ``VELOCITY_LIMIT`` (MuJoCo has no velocity limit of
 its own: the command interface is where the limit lives).
 """
@@ -45,6 +49,7 @@ FloatArray = NDArray[np.float64]
 ACTION_SIZES: dict[int, dict[str, int]] = {
     0: {"ee": 4, "joints": 9},
     1: {"ee": 5, "ee_pose": 7, "joints": 9},
+    2: {"ee": 5, "ee_pose": 7, "joints": 9},  # v2: v1 with the two-state gripper
 }
 ROBOT_VERSIONS: tuple[int, ...] = tuple(ACTION_SIZES)
 
@@ -107,7 +112,7 @@ ROBOT_OBS = ObsLayout(
 ROBOT_OBS_V1 = ROBOT_OBS + ObsLayout(
     [ObsField("tcp_rot", 6, -1.0, 1.0, "", "tcp orientation: columns x and y of R_world_tcp")]
 )
-_ROBOT_OBS_BY_VERSION = {0: ROBOT_OBS, 1: ROBOT_OBS_V1}
+_ROBOT_OBS_BY_VERSION = {0: ROBOT_OBS, 1: ROBOT_OBS_V1, 2: ROBOT_OBS_V1}
 
 
 def robot_obs(version: int = 0) -> ObsLayout:
@@ -170,7 +175,9 @@ class GantryRobot:
         # itself must stay inside its range.
         self.q_low = Q_REF_LOWER
         self.q_high = Q_REF_UPPER
-        self.finger_step = C.GRIPPER_VELOCITY_LIMIT * C.CONTROL_DT  # [m] per control step
+        self.binary_gripper = self.version >= 2
+        speed = C.GRIPPER_VELOCITY_LIMIT_V2 if self.binary_gripper else C.GRIPPER_VELOCITY_LIMIT
+        self.finger_step = speed * C.CONTROL_DT  # [m] per control step
         self.finger_low, self.finger_high = C.FINGER_RANGE
         self.ws_low = np.asarray(C.TCP_WORKSPACE_LOW)
         self.ws_high = np.asarray(C.TCP_WORKSPACE_HIGH)
@@ -221,16 +228,24 @@ class GantryRobot:
         if self.version >= 1:
             self._hold_blocked_axes(q_new, q_new - q_ref)
         sim.set_q_ref(q_new)
-        f_target = self.finger_low + 0.5 * (float(action[-1]) + 1.0) * (self.finger_high - self.finger_low)
+        f_target = self.gripper_target(float(action[-1]))
         f_ref = sim.gripper_ref
         f_ref += min(max(f_target - f_ref, -self.finger_step), self.finger_step)
         sim.set_gripper_ref(f_ref)
 
+    def gripper_target(self, command: float) -> float:
+        """The fingers' target [m] of a gripper number in [-1, 1]: v0/v1 proportional, v2 open if positive."""
+        if self.binary_gripper:
+            return self.finger_high if command > 0.0 else self.finger_low
+        return self.finger_low + 0.5 * (command + 1.0) * (self.finger_high - self.finger_low)
+
     def hold_action(self) -> FloatArray:
         """The action that keeps every servo target where it is: no displacement, and the gripper number
-        of the gripper's current target (the inverse of :meth:`apply_action`'s gripper mapping)."""
+        of the gripper's current target (the inverse of :meth:`apply_action`'s gripper mapping; v2: the
+        nearer end of the fingers' travel, which a two-state gripper goes on moving to)."""
         hold = np.zeros(self.action_space.shape)
-        hold[-1] = 2.0 * (self.sim.gripper_ref - self.finger_low) / (self.finger_high - self.finger_low) - 1.0
+        u = 2.0 * (self.sim.gripper_ref - self.finger_low) / (self.finger_high - self.finger_low) - 1.0
+        hold[-1] = (1.0 if u > 0.0 else -1.0) if self.binary_gripper else u
         return hold
 
     def _hold_blocked_axes(self, q_new: FloatArray, dq: FloatArray) -> None:

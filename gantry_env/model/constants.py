@@ -127,7 +127,8 @@ FORCE_LIMIT = np.array([2000.0, 1000.0, 60.0, 80.0, 60.0, 15.0, 15.0, 8.0])  # (
 VELOCITY_LIMIT = np.array([1.0, 1.0, 2.0, 2.0, 2.0, 3.0, 3.0, 3.0])  # (8,) [m/s, m/s, rad/s ...]
 FINGER_RANGE = (0.0, 0.04)  # [m] each finger's travel from the centre line (opening 0 .. 80 mm)
 GRIPPER_FORCE_LIMIT = 30.0  # [N] squeeze
-GRIPPER_VELOCITY_LIMIT = 0.1  # [m/s] of each finger
+GRIPPER_VELOCITY_LIMIT = 0.1  # [m/s] of each finger (v0, v1)
+GRIPPER_VELOCITY_LIMIT_V2 = 0.25  # [m/s] of each finger, v2's two-state gripper: open to closed in 4 steps
 for _a in (FORCE_LIMIT, VELOCITY_LIMIT):
     _a.setflags(write=False)
 

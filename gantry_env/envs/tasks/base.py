@@ -27,6 +27,18 @@ if TYPE_CHECKING:
 
 FloatArray = NDArray[np.float64]
 REWARD_TYPES = ("sparse", "dense")
+#: the first version whose dense reward is staged (a task's ``staged_weights``; see :func:`closeness`)
+STAGED_REWARD_VERSION = 2
+
+
+def closeness(distance: Any, scale: float) -> FloatArray:
+    """1 at distance 0, falling to 0 far away: ``1 - (2/pi) atan(distance / scale)``, in (0, 1].
+
+    The progress within one stage of a staged dense reward. Its slope is 0.64/scale at 0 and still
+    0.64 scale / (scale^2 + d^2) far off, so it guides from across the floor and to the millimetre
+    (``1 - tanh(d / scale)`` is flat beyond 3 scales).
+    """
+    return 1.0 - (2.0 / math.pi) * np.arctan(np.asarray(distance, dtype=np.float64) / scale)
 
 
 def goal_distance(a: FloatArray, b: FloatArray) -> FloatArray:
@@ -83,6 +95,9 @@ class Task(ABC):
     obs_fields: ClassVar[ObsLayout]
     #: dense reward terms in order, each with its default weight (the env argument ``<term>_weight``)
     reward_weights: ClassVar[Mapping[str, float]]
+    #: from :data:`STAGED_REWARD_VERSION` on, the terms of the task's staged dense reward and their
+    #: default weights, where it has one (None: ``reward_weights`` at every version)
+    staged_weights: ClassVar[Mapping[str, float] | None] = None
     #: keys ``reset(options=...)`` accepts (a task may extend them per version in ``__init__``)
     option_keys: tuple[str, ...] = ("goal",)
     #: numbers in ``achieved_goal`` / ``desired_goal`` (a task with several objects sets it per instance)
@@ -101,7 +116,8 @@ class Task(ABC):
         threshold = _finite(distance_threshold, "distance_threshold", "a positive number [m]")
         if threshold <= 0:
             raise GantryValueError(f"distance_threshold must be a positive number [m]; got {distance_threshold!r}")
-        valid = self.weight_arguments()
+        check_version(version)
+        valid = self.weight_arguments(version)
         unknown = sorted(set(weights) - set(valid))
         if unknown:
             raise GantryValueError(
@@ -112,13 +128,27 @@ class Task(ABC):
         self.obs: ObsLayout = robot_obs(self.version) + self.obs_fields
         self.reward_type = reward_type
         self.distance_threshold = threshold
-        self.weights: dict[str, float] = {t: given.get(f"{t}_weight", float(w)) for t, w in self.reward_weights.items()}
+        self.weights: dict[str, float] = {
+            t: given.get(f"{t}_weight", float(w)) for t, w in self.weights_of(self.version).items()
+        }
         self.goal = np.zeros(3)
 
     @classmethod
-    def weight_arguments(cls) -> tuple[str, ...]:
-        """The env arguments that set the dense terms' weights: ``<term>_weight`` for each term."""
-        return tuple(f"{t}_weight" for t in cls.reward_weights)
+    def weights_of(cls, version: int) -> Mapping[str, float]:
+        """The dense terms of the task at robot ``version`` and their default weights."""
+        if cls.staged_weights is not None and version >= STAGED_REWARD_VERSION:
+            return cls.staged_weights
+        return cls.reward_weights
+
+    @classmethod
+    def weight_arguments(cls, version: int = 0) -> tuple[str, ...]:
+        """The env arguments that set the dense terms' weights at ``version``: ``<term>_weight`` for each term."""
+        return tuple(f"{t}_weight" for t in cls.weights_of(version))
+
+    @property
+    def staged(self) -> bool:
+        """Whether this instance's dense reward is the staged one."""
+        return self.staged_weights is not None and self.version >= STAGED_REWARD_VERSION
 
     @classmethod
     def control_types_of(cls, version: int) -> tuple[str, ...]:
@@ -139,7 +169,7 @@ class Task(ABC):
 
     @property
     def reward_terms(self) -> tuple[str, ...]:
-        return tuple(self.reward_weights)
+        return tuple(self.weights)
 
     # --- scene --------------------------------------------------------------------------------
     def build_scene(self, spec: mujoco.MjSpec) -> None:

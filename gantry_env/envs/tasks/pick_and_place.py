@@ -15,7 +15,7 @@ import numpy as np
 
 from gantry_env.envs.observation import ObsField, ObsLayout
 from gantry_env.envs.robot import ROBOT_OBS, WORLD_BOUND, gripper_yaw, tcp_rotation
-from gantry_env.envs.tasks.base import FloatArray, Task, goal_distance, info_column
+from gantry_env.envs.tasks.base import FloatArray, Task, closeness, goal_distance, info_column
 from gantry_env.errors import GantryValueError
 from gantry_env.kinematics.so3 import wrap_angle
 from gantry_env.model import constants as C
@@ -33,6 +33,16 @@ OBJECT_HIGH = np.array([*FLOOR_HIGH, H])
 GOAL_LOW = np.array([*FLOOR_LOW, H])
 GOAL_HIGH = np.array([*FLOOR_HIGH, AIR_HEIGHT[1]])
 LIFT_HEIGHT = 0.05  # [m] lift that earns the full lift term
+#: the registered reset distribution (env arguments ``object_region``, ``goal_separation``,
+#: ``air_goal_probability`` change it, e.g. for a curriculum; see :meth:`PickAndPlace.set_reset_distribution`)
+DEFAULT_DISTRIBUTION: dict[str, Any] = {
+    "object_region": (tuple(FLOOR_LOW), tuple(FLOOR_HIGH)),
+    "goal_separation": (MIN_SEPARATION, math.inf),
+    "air_goal_probability": AIR_GOAL_PROBABILITY,
+}
+# v2's staged dense reward: the distance scales [m] of the reach and place stages (see closeness)
+REACH_SCALE = 0.1
+PLACE_SCALE = 0.2
 
 # --- the box in the scene ------------------------------------------------------------------------
 # The box's contacts (it has priority over the floor, so these rule box-floor contacts): stiff
@@ -215,20 +225,85 @@ class ScriptedPickAndPlace(ScriptedPolicy):
 
 
 # --- the task ------------------------------------------------------------------------------------
+def check_distribution(
+    object_region: Any = None, goal_separation: Any = None, air_goal_probability: Any = None
+) -> dict[str, Any]:
+    """The reset distribution's arguments checked (None: the registered value); a GantryValueError says
+    what was wrong and what is valid."""
+    out = dict(DEFAULT_DISTRIBUTION)
+    if object_region is not None:
+        try:
+            region = np.asarray(object_region, dtype=np.float64)
+        except (TypeError, ValueError):
+            region = np.full(1, np.nan)
+        if (
+            region.shape != (2, 2)
+            or not np.isfinite(region).all()
+            or np.any(region[0] > region[1])
+            or np.any(region[0] < FLOOR_LOW - 1e-9)
+            or np.any(region[1] > FLOOR_HIGH + 1e-9)
+        ):
+            raise GantryValueError(
+                "object_region must be ((x_low, y_low), (x_high, y_high)) [m] with low <= high inside the floor "
+                f"region {FLOOR_LOW.tolist()} .. {FLOOR_HIGH.tolist()}; got {object_region!r}"
+            )
+        out["object_region"] = (tuple(region[0].tolist()), tuple(region[1].tolist()))
+    if goal_separation is not None:
+        try:
+            sep = tuple(float(v) for v in goal_separation)
+        except (TypeError, ValueError):
+            sep = ()
+        if len(sep) != 2 or math.isnan(sep[0]) or math.isnan(sep[1]) or not (0.0 <= sep[0] < sep[1]):
+            raise GantryValueError(
+                "goal_separation must be (min, max) [m], 0 <= min < max (max may be inf), the box-to-goal "
+                f"distance in the floor plane; got {goal_separation!r}"
+            )
+        out["goal_separation"] = sep
+    if air_goal_probability is not None:
+        try:
+            prob = float(air_goal_probability)
+        except (TypeError, ValueError):
+            prob = math.nan
+        if isinstance(air_goal_probability, bool) or not (0.0 <= prob <= 1.0):
+            raise GantryValueError(f"air_goal_probability must be a number in [0, 1]; got {air_goal_probability!r}")
+        out["air_goal_probability"] = prob
+    return out
+
+
 class PickAndPlace(Task):
-    """Carry the box to the goal; dense terms reach, grasp, lift, carry, place (see ``compute_terms``)."""
+    """Carry the box to the goal; dense terms (v0, v1) reach, grasp, lift, carry, place, (v2, staged)
+    reach, grasp, place, success (see ``compute_terms``)."""
 
     name = "pick_and_place"
     max_episode_steps = 200  # the scripted controller needs at most ~115
     obs_fields = PICK_AND_PLACE_FIELDS
     reward_weights = {"reach": 1.0, "grasp": 0.25, "lift": 0.25, "carry": 1.0, "place": 1.0}
+    staged_weights = {"reach": 0.25, "grasp": 0.25, "place": 0.25, "success": 0.25}
     option_keys: tuple[str, ...] = ("goal", "object")
     scripted_policy = ScriptedPickAndPlace
 
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        super().__init__(*args, **kwargs)
+    def __init__(
+        self,
+        reward_type: str = "sparse",
+        distance_threshold: float = 0.05,
+        version: int = 0,
+        object_region: Any = None,
+        goal_separation: Any = None,
+        air_goal_probability: Any = None,
+        **weights: float,
+    ) -> None:
+        super().__init__(reward_type, distance_threshold, version, **weights)
+        self.distribution = check_distribution(object_region, goal_separation, air_goal_probability)
         if self.version >= 1:  # v1: boxes lie at any yaw
             self.option_keys = ("goal", "object", "object_yaw")
+
+    def set_reset_distribution(
+        self, object_region: Any = None, goal_separation: Any = None, air_goal_probability: Any = None
+    ) -> dict[str, Any]:
+        """Draw the next resets' box and goal from this distribution (None: the registered value of that
+        argument); checked first, a bad argument changes nothing. Returns the distribution now in force."""
+        self.distribution = check_distribution(object_region, goal_separation, air_goal_probability)
+        return dict(self.distribution)
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:
         add_box(spec, stiff=self.version >= 1)
@@ -255,16 +330,15 @@ class PickAndPlace(Task):
         obj = self._option_vector(options, "object", OBJECT_LOW, OBJECT_HIGH)
         goal = self._option_vector(options, "goal", GOAL_LOW, GOAL_HIGH)
         yaw = self._option_yaw(options)
+        dist = self.distribution
         if obj is None:
-            obj = np.array([*np_random.uniform(FLOOR_LOW, FLOOR_HIGH), H])
+            low, high = dist["object_region"]
+            obj = np.array([*np_random.uniform(low, high), H])
         if self.version >= 1 and yaw is None:
             yaw = float(np_random.uniform(-math.pi, math.pi))
         if goal is None:
-            for _ in range(1000):
-                xy = np_random.uniform(FLOOR_LOW, FLOOR_HIGH)
-                if np.linalg.norm(xy - obj[:2]) >= MIN_SEPARATION:
-                    break
-            z = np_random.uniform(*AIR_HEIGHT) if np_random.uniform() < AIR_GOAL_PROBABILITY else H
+            xy = self._draw_goal_xy(np_random, obj[:2], *dist["goal_separation"])
+            z = np_random.uniform(*AIR_HEIGHT) if np_random.uniform() < dist["air_goal_probability"] else H
             goal = np.array([*xy, z])
         self.goal = goal
         if yaw is None:
@@ -272,6 +346,28 @@ class PickAndPlace(Task):
         else:
             self.sim.set_object_pose(obj, quat_from_yaw(yaw))
         self.sim.set_target_marker(goal)
+
+    @staticmethod
+    def _draw_goal_xy(np_random: np.random.Generator, box_xy: FloatArray, low: float, high: float) -> FloatArray:
+        """(2,) a goal in the floor region whose distance to the box is in [low, high] [m].
+
+        With no upper bound (the registered distribution): uniform over the floor region, drawn again
+        while too near (1000 draws at most). With one: uniform over the ring around the box, drawn
+        again while off the floor region (the box's own place, the ring's centre, is always on it).
+        """
+        if math.isinf(high):
+            for _ in range(1000):
+                xy = np_random.uniform(FLOOR_LOW, FLOOR_HIGH)
+                if np.linalg.norm(xy - box_xy) >= low:
+                    break
+            return xy
+        for _ in range(1000):
+            r = math.sqrt(np_random.uniform(low * low, high * high))
+            a = np_random.uniform(-math.pi, math.pi)
+            xy = box_xy + r * np.array([math.cos(a), math.sin(a)])
+            if np.all(xy >= FLOOR_LOW) and np.all(xy <= FLOOR_HIGH):
+                return xy
+        return np.clip(xy, FLOOR_LOW, FLOOR_HIGH)
 
     def observe(self, obs: FloatArray, p_tcp: FloatArray) -> None:
         L = self.obs
@@ -290,6 +386,8 @@ class PickAndPlace(Task):
         L = self.obs
         rel = L.get(obs, "object_rel_tcp")
         grasped = grasp_from_obs(L, obs)
+        if self.staged:
+            return {"grasped": float(grasped), "tcp_distance": math.sqrt(float(rel @ rel))}
         w = self.weights
         lift = min(max((achieved[2] - H) / LIFT_HEIGHT, 0.0), 1.0) if grasped else 0.0
         return {
@@ -305,10 +403,28 @@ class PickAndPlace(Task):
         d = goal_distance(achieved_goal, desired_goal)
         shape = d.shape
         grasped = info_column(info, "grasped", shape)
+        if self.staged:
+            return self.staged_terms(d, grasped, info_column(info, "tcp_distance", shape))
         return {
             "reach": info_column(info, "reward_reach", shape),
             "grasp": info_column(info, "reward_grasp", shape),
             "lift": info_column(info, "reward_lift", shape),
             "carry": -self.weights["carry"] * grasped * d,
             "place": -self.weights["place"] * d,
+        }
+
+    def staged_terms(self, d: FloatArray, grasped: FloatArray, tcp_distance: FloatArray) -> dict[str, FloatArray]:
+        """v2's staged reward, each stage bounded in [0, w] and full once a later stage is reached:
+        reach w * closeness(|box - tcp|, 0.1 m) (full while held or placed); grasp w while held (or
+        placed); place w * closeness(|box - goal|, 0.2 m) while held (full on success); success w on
+        success. Defaults 0.25 each: the reward is in [0, 1], below 0.25 before the grasp, at least 0.5
+        while held, 1 on success, so every stage of the way scores above the one before it."""
+        w = self.weights
+        done = self.success_from_distance(d)
+        held = np.maximum(grasped, done)
+        return {
+            "reach": w["reach"] * np.where(held > 0, 1.0, closeness(tcp_distance, REACH_SCALE)),
+            "grasp": w["grasp"] * held,
+            "place": w["place"] * np.where(done > 0, 1.0, grasped * closeness(d, PLACE_SCALE)),
+            "success": w["success"] * done,
         }
