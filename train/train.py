@@ -55,7 +55,7 @@ DATASET_PREFIX = "dataset:"
 #: the teacher modes whose result is a cloned actor (validation-best iterate kept, exploration reset)
 CLONING_MODES = ("bc", "dagger", "dataset")
 #: keys of a YAML entry that are not constructor arguments of the algorithm
-SPECIAL_KEYS = ("policy", "env_kwargs", "n_envs", "teacher")
+SPECIAL_KEYS = ("policy", "env_kwargs", "n_envs", "teacher", "curriculum")
 TEACHER_DEFAULTS: dict[str, Any] = {
     "demo_episodes": 200,  # scripted episodes first (prefill / BC data)
     "hold_steps": 20,  # an episode of the teacher phase ends this many steps after the first success
@@ -225,9 +225,25 @@ def make_callbacks(run: Run) -> list[Any]:
                 return False
             return True
 
+    class CurriculumStep(BaseCallback):
+        """Feeds each training episode's success to the curriculum and moves the training env to its next stage."""
+
+        def _on_step(self) -> bool:
+            cur = run.curriculum
+            assert cur is not None
+            for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
+                if done and cur.record(float(info.get("is_success", 0.0))):
+                    cur.apply(self.training_env)
+                    run.state["curriculum_stage"] = cur.stage
+                    print(f"[curriculum] stage {cur.stage} at {self.num_timesteps} env steps", flush=True)
+            return True
+
     every = max(1, run.args.checkpoint_freq // max(1, run.n_envs))
     checkpoint = AtomicCheckpoint(save_freq=every, save_path=str(run.ckpt_dir), save_replay_buffer=True)
-    return [SuccessEval(), checkpoint, *([WallBudget()] if run.args.max_minutes is not None else [])]
+    extra = [WallBudget()] if run.args.max_minutes is not None else []
+    if run.curriculum is not None:
+        extra.append(CurriculumStep())
+    return [SuccessEval(), checkpoint, *extra]
 
 
 # --- the run ------------------------------------------------------------------------------------
@@ -284,6 +300,8 @@ class Run:
             raise TrainError(f"teacher option critic_warmup_rollouts must be a non-negative integer; got {warmup!r}")
         if warmup and args.algo != "ppo":
             raise TrainError(f"teacher option critic_warmup_rollouts is for ppo (its critic); got --algo {args.algo}")
+        self.curriculum_cfg = self.hp.pop("curriculum", None)
+        self.curriculum = None
         self.policy_name = self.hp.pop("policy", "MultiInputPolicy")
         hp_n_envs = int(self.hp.pop("n_envs", 1))
         self.n_envs = hp_n_envs if args.n_envs is None else args.n_envs
@@ -376,6 +394,8 @@ class Run:
         steps = int(model.num_timesteps if steps is None else steps)
         res = evaluate(model, self.args.env, self.env_kwargs, self.args.eval_episodes, VALIDATION_SEED0)
         row = {"env_steps": steps, "wall_s": round(self.wall(), 1), "phase": phase, **res, **(extra or {})}
+        if self.curriculum is not None:
+            row["curriculum_stage"] = self.curriculum.stage
         self.curve.append(row)
         write_json_atomic(self.out / "curve.json", self.curve)
         self.state["last_eval_step"] = steps
@@ -589,6 +609,15 @@ class Run:
         self.out.mkdir(parents=True, exist_ok=True)
         self.ckpt_dir.mkdir(parents=True, exist_ok=True)
         env = self.make_env()
+        if self.curriculum_cfg is not None:
+            from train.curriculum import Curriculum, CurriculumError
+
+            try:
+                self.curriculum = Curriculum(self.curriculum_cfg, int(self.state.get("curriculum_stage", 0)))
+                self.curriculum.check(env)
+            except CurriculumError as e:
+                raise TrainError(f"{self.args.env}: {e}") from None
+            self.state["curriculum_stage"] = self.curriculum.stage
         off_policy = self.args.algo in ("sac", "tqc")
         if self.args.resume:
             model, _ = load_sb3_model(self.ckpt_dir / self.state["model"], self.args.algo, env=env)

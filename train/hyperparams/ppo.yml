@@ -58,3 +58,29 @@ GantryRackStoreDense-v1:
 
 GantryRackStore-v1:
   <<: *rack
+
+# v2 (the two-state gripper, the staged dense reward in [0, 1]): plain PPO on 16 worlds, the same
+# curriculum as the off-policy recipe; gamma 0.99 for the ~65-step task.
+GantryPickAndPlaceDense-v2: &pnp2
+  <<: *ppo
+  n_envs: 16
+  n_steps: 256
+  batch_size: 512
+  gamma: 0.99
+  policy_kwargs: {net_arch: [256, 256, 256]}
+  curriculum:
+    window: 200
+    advance_at: 0.5
+    stages:
+      - {object_region: [[-0.15, -0.15], [0.15, 0.15]], goal_separation: [0.08, 0.15]}
+      - {object_region: [[-0.4, -0.3], [0.4, 0.3]], goal_separation: [0.1, 0.4]}
+      - {goal_separation: [0.3, 1.0]}
+
+GantryPickAndPlace-v2:
+  <<: *pnp2
+
+GantryReachDense-v2:
+  <<: *ppo
+
+GantryReach-v2:
+  <<: *ppo

@@ -31,3 +31,42 @@ GantryPickAndPlace-v0: &pnp
 
 GantryPickAndPlaceDense-v0:
   <<: *pnp
+
+# v2 (the two-state gripper, the staged dense reward): plain TQC+HER, no teacher. RL Zoo's Fetch recipe
+# (TQC, HER future with 4 goals, lr 1e-3, tau 0.05) sized for 2 cores: [256, 256], batch 256, 4 worlds
+# and 2 gradient steps per 4 env steps (22 ms each here) (RL Zoo: [512]x3, batch 2048, one per env step); gamma 0.98
+# for the ~65-step task (0.98^65 = 0.27; 0.95^65 = 0.04); a curriculum from near boxes and goals.
+GantryPickAndPlace-v2: &pnp2
+  policy: MultiInputPolicy
+  env_kwargs: {control_type: ee}
+  n_envs: 4
+  replay_buffer_class: HerReplayBuffer
+  replay_buffer_kwargs: {n_sampled_goal: 4, goal_selection_strategy: future}
+  buffer_size: 500000
+  learning_starts: 2000
+  batch_size: 256
+  learning_rate: 1.0e-3
+  gamma: 0.98
+  tau: 0.05
+  train_freq: 1
+  gradient_steps: 2
+  top_quantiles_to_drop_per_net: 2
+  policy_kwargs: {net_arch: [256, 256], n_critics: 2, n_quantiles: 25}
+  curriculum:
+    window: 200
+    advance_at: 0.5
+    stages:
+      - {object_region: [[-0.15, -0.15], [0.15, 0.15]], goal_separation: [0.08, 0.15]}
+      - {object_region: [[-0.4, -0.3], [0.4, 0.3]], goal_separation: [0.1, 0.4]}
+      - {goal_separation: [0.3, 1.0]}
+
+GantryPickAndPlaceDense-v2:
+  <<: *pnp2
+
+GantryReach-v2:
+  <<: *her
+  gamma: 0.98
+
+GantryReachDense-v2:
+  <<: *her
+  gamma: 0.98
