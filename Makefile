@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 
-.PHONY: venv demo test test-slow lint bench clean
+.PHONY: venv demo docs test test-slow lint bench clean
 
 $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -16,6 +16,10 @@ venv: $(VENV)/.installed
 
 demo: venv
 	$(PY) -m train.demo
+
+# every results table of README and docs/, from the committed results (train/report.py)
+docs: venv
+	$(PY) -m train.report
 
 # the suite runs on TEST_WORKERS processes (pytest-xdist); 2: both cores of the 2-core CI machine
 TEST_WORKERS ?= 2

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
 from pathlib import Path
 
 import pytest
@@ -88,52 +87,14 @@ def test_bad_input_is_an_error_before_any_run(
 RESULT = B.RESULTS  # the committed result of the full benchmark
 
 
-def _readme_rows() -> list[list[str]]:
-    """The rows of README's table of this benchmark (under "Datasets (Minari)"), one per env id."""
-    from readme_tables import readme_lines_under, table_cells
-
-    return [table_cells(ln) for ln in readme_lines_under("Datasets (Minari)") if ln.startswith("| Gantry")]
-
-
-def test_readme_prints_the_committed_result() -> None:
-    """README's table is what the full benchmark measured: 200 held-out episodes per run, every number."""
-    from readme_tables import printed_numbers
-
+def test_the_committed_result_is_its_runs() -> None:
+    """The committed result (the table of docs/training.md, written by ``make docs``) is what the full
+    benchmark measured: 200 held-out episodes per run, at least 3 training seeds per arm, and every mean,
+    interval and difference is the summary of its runs."""
     result = json.loads(RESULT.read_text())
     assert "--test-episodes" not in result["command"] and "--teacher-opt" not in result["command"]
-    rows = _readme_rows()
-    assert sorted(r[0] for r in rows) == sorted(result["results"]), rows
-    for env_id, n, fresh, dataset, diff, per_fresh, per_dataset in rows:
-        s = result["results"][env_id]
-        assert int(n) == s["fresh"]["n_seeds"] == s["dataset"]["n_seeds"] >= 3
-        for cell, per, arm in ((fresh, per_fresh, "fresh"), (dataset, per_dataset, "dataset")):
-            assert all(r["episodes"] == 200 and r["test_seeds"] == [10000, 10199] for r in s[arm]["runs"])
-            mean, lo, hi = printed_numbers(cell)
-            mean.check(s[arm]["mean"], f"{env_id} {arm}: mean")
-            lo.check(s[arm]["ci95"][0], f"{env_id} {arm}: interval")
-            hi.check(s[arm]["ci95"][1], f"{env_id} {arm}: interval")
-            seeds = printed_numbers(per)
-            assert len(seeds) == len(s[arm]["per_seed"]), per
-            for p, x in zip(seeds, s[arm]["per_seed"], strict=True):
-                p.check(x, f"{env_id} {arm}: a seed's success")
-        d, lo, hi = printed_numbers(diff)
-        d.check(s["difference"]["mean"], f"{env_id}: difference")  # "+0.065" reads 0.065, "−0.030" -0.030
-        lo.check(s["difference"]["ci95"][0], f"{env_id}: difference's interval")
-        hi.check(s["difference"]["ci95"][1], f"{env_id}: difference's interval")
-
-
-def test_readme_prints_the_first_ten_reach_seeds_difference() -> None:
-    """README's "with reach seeds 0–9 alone the difference was ..." is the Welch interval of the result
-    file's first 10 reach seeds."""
-    from readme_tables import printed_numbers, readme_lines
-
-    text = " ".join(readme_lines())
-    m = re.search(r"with reach seeds 0–9 alone the\s+difference was (\S+ \(\S+ to \S+\))", text)
-    assert m, "README no longer quotes the first 10 reach seeds' difference"
-    r = json.loads(RESULT.read_text())["results"]["GantryReach-v0"]
-    assert r["fresh"]["seeds"][:10] == r["dataset"]["seeds"][:10] == list(range(10))
-    d = B.welch(r["fresh"]["per_seed"][:10], r["dataset"]["per_seed"][:10])
-    mean, lo, hi = printed_numbers(m.group(1))
-    mean.check(d["mean"], "difference")
-    lo.check(d["ci95"][0], "interval")
-    hi.check(d["ci95"][1], "interval")
+    runs = [r for env in result["results"].values() for arm in B.ARMS for r in env[arm]["runs"]]
+    assert all(r["episodes"] == 200 and r["test_seeds"] == [10000, 10199] for r in runs)
+    for env in result["results"].values():
+        assert env["fresh"]["n_seeds"] == env["dataset"]["n_seeds"] >= 3
+    assert B.summarize(runs) == result["results"]

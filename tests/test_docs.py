@@ -42,7 +42,7 @@ SITE_PACKAGES = r"(^|[^[:alnum:]_.~])/[^[:space:]\"'()]+/site-packages/"
 
 def test_the_docs_are_found() -> None:
     names = {str(p.relative_to(ROOT)) for p in MARKDOWN}
-    assert {"README.md", "runs/README.md", "docs/rack.md"} <= names, names
+    assert {"README.md", "runs/README.md", "docs/rack.md", "docs/results.md", "CHANGELOG.md"} <= names, names
 
 
 def _links(path: Path) -> list[tuple[int, str]]:

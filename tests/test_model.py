@@ -13,7 +13,6 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 import pytest
-from readme_tables import printed_number, printed_numbers, readme_table
 
 from gantry_env.envs.tasks.pick_and_place import PickAndPlace
 from gantry_env.model import constants as C
@@ -184,7 +183,7 @@ def test_masses(load_model) -> None:
 # the model against the report's own figures (literals, not constants: a wrong constant would
 # otherwise move the MJCF and the analytic kinematics together and pass every other test)
 # ----------------------------------------------------------------------------------------------
-# ENPM662 "Gantry Robot" report (2021), 7:1 scale model, as docs/robot.md and README's "The robot
+# ENPM662 "Gantry Robot" report (2021), 7:1 scale model, as docs/robot.md and docs/kinematics.md's "The
 # model" restate it: frame height 642.86 mm, runway beams 2142.86 mm, girder 1430 mm (the distance
 # between the runway beams' centre lines), arm total length 450 mm, arm 5.7 kg, gantry 406 kg.
 REPORT_FRAME_HEIGHT = 0.64286  # [m]
@@ -205,7 +204,7 @@ REPORT_DH = (
     (0.0, 0.0, 0.0, -90.0),
     (0.0, 0.0, 0.0, 0.0),
 )
-# What README's "The robot model" table and docs/robot.md chose: the 450 mm split as base column
+# What docs/kinematics.md's model table and docs/robot.md chose: the 450 mm split as base column
 # 83.99 mm + DH chain at the zero pose 271.01 mm + gripper (frame 6 -> tcp) 95 mm; at the zero pose
 # the tcp is 15 mm above the floor and the pads 3 mm; DH frame 0 at 0.381 m, the crab's underside at
 # 0.465 m; travel +-0.95 m, +-0.60 m; the 406 kg split frame 300, girder 80, crab 26; box 45 mm, 100 g.
@@ -321,7 +320,7 @@ def test_zero_pose_is_the_reports(load_model) -> None:
         "base column top - crab underside": (column_top - crab_underside, 0.0),
     }
     wrong = [
-        f"{what}: {1e3 * got:.3f} mm, the report / README: {1e3 * want:.3f} mm"
+        f"{what}: {1e3 * got:.3f} mm, the report / the docs: {1e3 * want:.3f} mm"
         for what, (got, want) in measured_expected.items()
         if abs(got - want) > GEOMETRY_TOL
     ]
@@ -365,66 +364,8 @@ def test_servo_numbers_are_the_documented_ones(load_model) -> None:
         assert m.dof_damping[j.dofadr[0]] == pytest.approx(sv.damping), name
 
 
-# README's "Actuators" table: one row per axis (and the gripper's tendon), read from README.md so
-# that the test fails when README and the model disagree.
-SERVO_TABLE = "Actuators: force and velocity limits, gains"
-
-
-def servo_row(axis: str) -> dict[str, str]:
-    """README's Actuators row of ``axis`` (a joint name, or "gripper" for the gripper's tendon)."""
-    rows = {r["axis"].split()[0]: r for r in readme_table(SERVO_TABLE)}
-    assert axis in rows, f"README's Actuators table has no row {axis!r}; rows: {sorted(rows)}"
-    return rows[axis]
-
-
-def si_scale(cell: str) -> float:
-    """Factor from a README cell's unit to SI: the table prints lags in mm, everything else in SI."""
-    return 1e-3 if " mm" in cell else 1.0
-
-
-def test_readme_servo_table_is_the_model(load_model) -> None:
-    """kp, kv, armature, damping and force limit as README prints them are the compiled model's;
-    the velocity limits are the ones the command interface enforces (constants.VELOCITY_LIMIT)."""
-    m = load_model(C.GANTRY_XML)
-    rows = {r["axis"].split()[0] for r in readme_table(SERVO_TABLE)}
-    assert rows == {*C.JOINTS, C.GRIPPER_ACTUATOR}, f"README's Actuators table rows: {sorted(rows)}"
-    wrong = []
-
-    def check(axis: str, column: str, value: float) -> None:
-        cell = servo_row(axis)[column]
-        if not printed_number(cell, si_scale(cell)).holds(value):
-            wrong.append(f"{axis} {column}: model {value:.6g}, README {cell!r}")
-
-    for k, name in enumerate(C.JOINTS):
-        a, dof = m.actuator(name), m.joint(name).dofadr[0]
-        check(name, "kp", a.gainprm[0])
-        check(name, "kv", -a.biasprm[2])
-        check(name, "armature", m.dof_armature[dof])
-        check(name, "damping", m.dof_damping[dof])
-        for limit in (a.forcerange[1], -a.forcerange[0], *np.abs(m.jnt_actfrcrange[m.joint(name).id])):
-            check(name, "force limit", limit)
-        check(name, "velocity limit", C.VELOCITY_LIMIT[k])
-    g = m.actuator(C.GRIPPER_ACTUATOR)
-    check(C.GRIPPER_ACTUATOR, "kp", g.gainprm[0])
-    check(C.GRIPPER_ACTUATOR, "kv", -g.biasprm[2])
-    for finger in C.FINGER_JOINTS:
-        dof = m.joint(finger).dofadr[0]
-        check(C.GRIPPER_ACTUATOR, "armature", m.dof_armature[dof])
-        check(C.GRIPPER_ACTUATOR, "damping", m.dof_damping[dof])
-    check(C.GRIPPER_ACTUATOR, "force limit", g.forcerange[1])
-    check(C.GRIPPER_ACTUATOR, "velocity limit", C.GRIPPER_VELOCITY_LIMIT)
-    # "30 N (15 N per pad)": the tendon shares the squeeze between the fingers by its coefficients.
-    tendon = int(g.trnid[0])
-    coef = m.wrap_prm[m.tendon_adr[tendon] : m.tendon_adr[tendon] + m.tendon_num[tendon]]  # (2,)
-    per_pad = printed_numbers(servo_row(C.GRIPPER_ACTUATOR)["force limit"])[1]
-    for c in coef:
-        if not per_pad.holds(g.forcerange[1] * abs(c)):
-            wrong.append(f"gripper force per pad: model {g.forcerange[1] * abs(c):.6g} N, README {per_pad.value} N")
-    assert not wrong, "README's Actuators table disagrees with the model:\n" + "\n".join(wrong)
-
-
 def test_servos_are_critically_damped_at_home(load_model) -> None:
-    """README: kv = 2 zeta wn I - damping, I the axis inertia at home (armature included), zeta ~ 1."""
+    """docs/kinematics.md: kv = 2 zeta wn I - damping, I the axis inertia at home (armature included), zeta ~ 1."""
     m = load_model(C.SCENE_XML)
     d = mujoco.MjData(m)
     reset_home(m, d)
@@ -534,7 +475,7 @@ def rate_limits(m: mujoco.MjModel, ax: Axes) -> np.ndarray:
 # ----------------------------------------------------------------------------------------------
 # servos
 # ----------------------------------------------------------------------------------------------
-STEP_SIZE = np.array([0.1, 0.1, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3])  # (8,) [m, m, rad ...] as README says
+STEP_SIZE = np.array([0.1, 0.1, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3])  # (8,) [m, m, rad ...] as docs/kinematics.md says
 
 
 def step_response(m: mujoco.MjModel, k: int, seconds: float = 1.0) -> tuple[np.ndarray, np.ndarray, float]:
@@ -567,12 +508,9 @@ def test_step_response(load_model, k: int) -> None:
     y, f, _ = step_response(m, k)
     overshoot = max(0.0, y.max() - 1.0)  # fraction of the step
     ts = settling_time(y, m.opt.timestep)  # [s] (a multiple of the 2.5 ms timestep)
-    row = servo_row(C.JOINTS[k])
-    # README's overshoot and settling columns are these measurements, rounded as printed.
-    assert printed_number(row["overshoot"], 0.01).holds(overshoot), (
-        f"{C.JOINTS[k]}: overshoot {100 * overshoot:.4f} %, README says {row['overshoot']}"
-    )
-    assert printed_number(row["settling"]).holds(ts), f"{C.JOINTS[k]}: settles in {ts:.4f} s, README {row['settling']}"
+    # docs/kinematics.md: overshoot under 0.5 %, settling to 2 % within 0.25 s
+    assert overshoot < 0.005, f"{C.JOINTS[k]}: overshoot {100 * overshoot:.4f} %"
+    assert ts <= 0.25, f"{C.JOINTS[k]}: settles in {ts:.4f} s"
     assert abs(y[-1] - 1.0) < 0.002  # no steady-state error (gravcomp carries the arm)
     assert f.max() <= C.FORCE_LIMIT[k] * (1 + 1e-9)  # the step is big enough to hit the limit ...
     assert f.max() > 0.5 * C.FORCE_LIMIT[k]  # ... or nearly, so the limit is what shapes it
@@ -638,11 +576,9 @@ def test_ramp_at_velocity_limit(load_model, k: int) -> None:
     m = load_model(C.SCENE_XML)
     v = C.VELOCITY_LIMIT[k]
     r = ramp_response(m, k, feedforward=False)
-    cell = servo_row(C.JOINTS[k])["ramp lag at v_max"]
-    assert printed_number(cell, si_scale(cell)).holds(r["lag"]), f"{C.JOINTS[k]}: lag {r['lag']:.5f}, README {cell}"
     expected_lag = v * mjcf.servo_lag_time()[k]  # [m|rad] steady lag behind a continuous ramp
     # ramp_response sets each physics step's target to the ramp's value at the step's end, one
-    # timestep ahead, so it measures v * (lag time - dt): 64 mm of girder_x's 67 mm (README's column).
+    # timestep ahead, so it measures v * (lag time - dt): 64 mm of girder_x's 67 mm (the docs' v * lag time).
     assert r["lag"] == pytest.approx(v * (mjcf.servo_lag_time()[k] - m.opt.timestep), rel=2e-3), C.JOINTS[k]
     assert r["lag"] / v < 0.075, f"{C.JOINTS[k]}: lags {r['lag'] / v * 1e3:.0f} ms behind its target"
     assert r["peak_force"] < 0.9 * C.FORCE_LIMIT[k], f"{C.JOINTS[k]}: saturates on the ramp"
@@ -764,7 +700,7 @@ def test_gripper_picks_box_and_holds_it_at_full_gantry_speed(load_model, hold: i
     for xy in ([0.9, 0.0], [0.9, 0.55], [-0.9, -0.55], [0.0, 0.0]):
         step_toward(m, d, ax, np.r_[xy, q], 2.5, log, hold=hold)
         np.testing.assert_allclose(d.qpos[ax.qpos[:2]], xy, atol=1e-3)
-    # README: "it moves under 1 mm relative to the tcp" (0.6 mm on the ramp, 0.9 mm on the staircase)
+    # docs/kinematics.md: "it moves under 1 mm relative to the tcp" (0.6 mm on the ramp, 0.9 mm on the staircase)
     assert worst[0] < 0.001, f"the box moved {worst[0] * 1e3:.2f} mm relative to the tcp"
     assert np.linalg.norm(rel()) < 0.015  # still between the pads
     assert d.xpos[obj][2] > C.OBJECT_HALF_SIZE + 0.08, "the box fell"

@@ -1,11 +1,11 @@
-"""Dense rewards mean what README's "Rewards" says, term by term, through the public API only.
+"""Dense rewards mean what docs/environments.md's "Rewards" says, term by term, through the public API only.
 
-README: reach ``distance`` = -distance_weight |tcp - target|; pick-and-place ``reach`` =
+docs/environments.md: reach ``distance`` = -distance_weight |tcp - target|; pick-and-place ``reach`` =
 -reach_weight |box - tcp|, ``grasp`` = +grasp_weight while the pads hold the box, ``lift`` =
 +lift_weight (lifted fraction of 5 cm) while held, ``carry`` = -carry_weight |box - goal| while held,
 ``place`` = -place_weight |box - goal|; each term in ``info["reward_<term>"]``, the reward their sum,
 ``compute_reward(achieved_goal, desired_goal, info)`` the same number. The states are read from the
-observation (README's observation table), never from the env's internals.
+observation (the task's observation layout), never from the env's internals.
 """
 
 from __future__ import annotations
@@ -15,22 +15,23 @@ from typing import Any, NamedTuple
 import gymnasium as gym
 import numpy as np
 import pytest
-from readme_tables import obs_index
 
 import gantry_env  # noqa: F401  (registers the ids)
+from gantry_env.envs.robot import ROBOT_OBS
+from gantry_env.envs.tasks.pick_and_place import PickAndPlace
 from gantry_env.policies import make_scripted_policy
 
 PNP, REACH = "GantryPickAndPlaceDense-v0", "GantryReachDense-v0"
 PNP_TERMS = ("reach", "grasp", "lift", "carry", "place")
 # Weights unlike the defaults and unlike one another, so a term using another's weight shows.
 WEIGHTS = {"reach": 1.3, "grasp": 0.7, "lift": 0.4, "carry": 1.7, "place": 2.2}
-BOX_HALF = 0.0225  # [m] README: a 45 mm box
-LIFT_FULL = 0.05  # [m] README: the lift term counts the lifted fraction of 5 cm
+BOX_HALF = 0.0225  # [m] a 45 mm box
+LIFT_FULL = 0.05  # [m] the lift term counts the lifted fraction of 5 cm
 OBJECT = np.array([0.35, -0.25, BOX_HALF])  # [m] on the floor
 GOAL = np.array([-0.35, 0.25, BOX_HALF])  # [m] a floor goal 0.86 m away: grasp, lift, carry, lower, release
 OPEN = np.array([0.0, 0.0, 0.0, 1.0], dtype=np.float32)  # ee action: stand still, gripper open
-TCP, OPENING = obs_index("tcp position"), obs_index("gripper opening")
-BOX = obs_index("pick-and-place: box position")
+PNP_OBS = ROBOT_OBS + PickAndPlace.obs_fields  # the v0 pick-and-place observation's layout
+TCP, OPENING, BOX = PNP_OBS["tcp_pos"], PNP_OBS["gripper_opening"], PNP_OBS["object_pos"]
 
 
 def _make(env_id: str = PNP, **weights: float) -> gym.Env:

@@ -12,11 +12,10 @@ from typing import NamedTuple
 import gymnasium as gym
 import numpy as np
 import pytest
-from readme_tables import obs_index
 
 import gantry_env
 from gantry_env.envs.robot import ROBOT_OBS, control_types, gripper_yaw, tcp_rotation
-from gantry_env.envs.tasks.pick_and_place import box_yaw
+from gantry_env.envs.tasks.pick_and_place import PickAndPlace, box_yaw
 from gantry_env.policies import ScriptedPickAndPlace, ScriptedReach, make_scripted_policy
 from gantry_env.registration import control_types_of
 
@@ -146,16 +145,16 @@ def test_reach_policy_moves_the_tcp_towards_the_goal() -> None:
 
 
 # ----------------------------------------------------------------------------------------------
-# Pick-and-place, step by step: what README's "Scripted Jacobian-IK controller" says it does
+# Pick-and-place, step by step: what docs/scripted.md says it does
 # (carry across, lower onto a floor goal and release, or hold the box at a goal in the air) and
 # how precisely (final distance, median 0.9 mm over seeds 0-999).
 # ----------------------------------------------------------------------------------------------
 PNP_SEEDS = range(30)  # 16 floor goals and 14 in the air
-BOX_HALF = 0.0225  # [m] README: a 45 mm box
+BOX_HALF = 0.0225  # [m] a 45 mm box
 FAR_FROM_GOAL = 0.1  # [m] horizontal box-to-goal distance beyond which the box is being carried across
 CARRY_MIN_HEIGHT = 0.09  # [m] box centre: it travels at the controller's carry height (0.10 m), not low over the floor
 FLOOR_MEDIAN_MAX = 0.0015  # [m] floor goals (released, so the box settles): 1.16 mm measured on these seeds
-ALL_MEDIAN_MAX = 0.0012  # [m] all goals: 0.87 mm on these seeds; README: 0.9 mm over seeds 0-999
+ALL_MEDIAN_MAX = 0.0012  # [m] all goals: 0.87 mm on these seeds; benchmarks/results/scripted: 0.9 mm over seeds 0-999
 
 
 class PnpEpisode(NamedTuple):
@@ -172,8 +171,10 @@ class PnpEpisode(NamedTuple):
 
 def _pnp_episode(env: gym.Env, policy, seed: int) -> PnpEpisode:
     obs, _ = env.reset(seed=seed)
-    tcp, opening_i = obs_index("tcp position"), obs_index("gripper opening")
-    box_i, vel_i = obs_index("pick-and-place: box position"), obs_index("box linear and angular velocity")
+    layout = ROBOT_OBS + PickAndPlace.obs_fields  # the v0 pick-and-place observation's
+    tcp, opening_i = layout["tcp_pos"], layout["gripper_opening"]
+    box_i = layout["object_pos"]
+    vel_i = slice(layout["object_linvel"].start, layout["object_angvel"].stop)  # linear and angular
     goal = obs["desired_goal"].copy()
     carry_max, first, step = 0.0, None, 0
     truncated = False
@@ -237,12 +238,12 @@ def test_box_at_a_goal_in_the_air_is_held_there(pnp_episodes: list[PnpEpisode]) 
 
 
 def test_placement_precision(pnp_episodes: list[PnpEpisode]) -> None:
-    """README: final distance, median 0.9 mm (pick-and-place, seeds 0-999)."""
+    """benchmarks/results/scripted: final distance, median 0.9 mm (pick-and-place, seeds 0-999)."""
     floor = np.median([e.final_distance for e in pnp_episodes if e.floor_goal])
     every = np.median([e.final_distance for e in pnp_episodes])
     assert floor < FLOOR_MEDIAN_MAX, f"floor goals: median final distance {floor * 1e3:.2f} mm"
     assert every < ALL_MEDIAN_MAX, f"all goals: median final distance {every * 1e3:.2f} mm"
-    # README: steps to success at most 114 over seeds 0-999 (these seeds among them)
+    # benchmarks/results/scripted: steps to success at most 114 over seeds 0-999 (these seeds among them)
     steps = [e.first_success for e in pnp_episodes]
     assert all(n is not None and n <= 114 for n in steps), f"steps to success: {steps}"
 

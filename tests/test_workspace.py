@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
-from readme_tables import Printed, printed_numbers, readme_table
 
 from gantry_env.errors import GantryValueError
 from gantry_env.kinematics import arm_fk, fk
@@ -145,35 +145,15 @@ def test_cli_prints_paths(tmp_path, capsys) -> None:  # noqa: ANN001
     assert str(tmp_path / W.GANTRY_PNG) in out and str(tmp_path / W.FIGURE10_PNG) in out
 
 
-def _readme_workspace_row(quantity: str) -> dict[str, str]:
-    rows = [r for r in readme_table("Workspace") if r["quantity"].startswith(quantity)]
-    assert len(rows) == 1, f"README's Workspace table: {len(rows)} rows start with {quantity!r}"
-    return rows[0]
+#: the committed numbers that docs/kinematics.md's workspace table prints (``make docs``)
+COMMITTED = Path(__file__).resolve().parents[1] / "docs" / "figures" / W.NUMBERS_JSON
 
 
-def _readme_values(quantity: str) -> list[Printed]:
-    return printed_numbers(_readme_workspace_row(quantity)["value"])
-
-
-def test_readme_workspace_table() -> None:
-    """README's Workspace numbers, rounded as printed, are what workspace_numbers computes."""
-    nums = W.workspace_numbers(n_samples=100_000)  # README: "any orientation (100k samples)"
-    lo, hi, lift, lift_axis = _readme_values("tcp height with the gripper pointing down")
-    lo.check(nums["tcp_height_gripper_down_min_m"], "lowest tcp, gripper down [m]")
-    hi.check(nums["tcp_height_gripper_down_max_m"], "highest tcp, gripper down [m]")
-    lift.check(1e3 * nums["gripper_down_lift_m"], "lift, gripper down [mm]")
-    lift_axis.check(1e3 * nums["gripper_down_lift_under_arm_base_m"], "lift straight under the arm base [mm]")
-    any_lo, any_hi = _readme_values("tcp height, any orientation")
-    any_lo.check(nums["tcp_height_any_orientation_sampled_min_m"], "lowest tcp, any orientation [m]")
-    any_hi.check(nums["tcp_height_any_orientation_sampled_max_m"], "highest tcp, any orientation [m]")
-    floor = "floor reached at grasp height"
-    (grasp_height,) = printed_numbers(_readme_workspace_row(floor)["quantity"], 1e-3)  # "z = 22.5 mm"
-    grasp_height.check(nums["grasp_height_m"], "grasp height [m]")
-    x, y, area, percent, frame_area = _readme_values(floor)
-    x_range, y_range = nums["floor_x_range_at_grasp_height_m"], nums["floor_y_range_at_grasp_height_m"]
-    for v, r, name in ((x, x_range, "x"), (y, y_range, "y")):
-        v.check(r[1], f"floor reached in +{name} [m]")
-        v.check(-r[0], f"floor reached in -{name} [m]")
-    area.check(nums["floor_area_at_grasp_height_m2"], "floor area reached [m^2]")
-    frame_area.check(nums["frame_floor_area_m2"], "floor area under the frame [m^2]")
-    percent.check(100 * nums["floor_fraction_at_grasp_height"], "share of the floor reached [%]")
+def test_the_committed_workspace_numbers_are_what_workspace_numbers_computes() -> None:
+    """docs/figures/workspace.json, which the docs' workspace table prints, is what ``workspace_numbers``
+    computes today (its 100,000 orientations sampled from a fixed seed)."""
+    committed = json.loads(COMMITTED.read_text())
+    nums = W.workspace_numbers(n_samples=committed["any_orientation_samples"])
+    assert set(nums) == set(committed)
+    for key, value in committed.items():
+        assert nums[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
