@@ -93,13 +93,15 @@ def test_a_command_its_module_does_not_take_is_a_problem(tmp_path: Path) -> None
         "    .venv/bin/python -m train.evaluate --policy scripted --epsiodes 5\n"
         "    for s in 1 2; do python -m train.compare --only a_s$s --out x; done\n"
         "    python -m train.train --algo ppo|sac --env ID\n"
+        "    python -m train.evaluate --policy runs/nonesuch/policy.zip\n"
     )
     commands = R.documented_commands(text)
     assert [(n, m) for n, m, _ in commands] == [(1, "train.evaluate"), (2, "train.evaluate"), (3, "train.compare"),
-                                               (3, "train.compare")]  # fmt: skip
+                                               (3, "train.compare"), (5, "train.evaluate")]  # fmt: skip
     assert commands[3][2] == ["--only", "a_s2", "--out", "x"]
     problems = R.command_problems({page: text}, tmp_path)
-    assert len(problems) == 1 and "p.md:2" in problems[0] and "--epsiodes" in problems[0]
+    assert len(problems) == 2 and "p.md:2" in problems[0] and "--epsiodes" in problems[0]
+    assert problems[1] == "p.md:5: runs/nonesuch/policy.zip is not committed"
 
 
 # ----------------------------------------------------------------------------------------------
@@ -235,11 +237,13 @@ def test_a_scripted_result_file_is_what_its_name_says(path: Path) -> None:
     assert (r["env_kwargs"].get("randomize") is True) == (path.parent.name == "randomized")
 
 
-def test_the_runs_a_table_or_the_demo_uses_keep_their_policy() -> None:
-    """Every run of a one-run comparison that succeeded keeps its ``policy.zip`` (the docs' one-run tables
-    cite them and ``train.demo`` evaluates them); a run without one keeps its ``policy.json`` and curve."""
+def test_runs_keeps_the_models_of_the_policies_the_docs_list() -> None:
+    """``runs/`` holds ``policy.zip`` for exactly the policies of the docs' list (the headline's and each
+    one-run comparison's best, which ``train.demo`` evaluates); every run keeps its ``policy.json`` and
+    its learning curve."""
     zips = {p.parent.name for p in (ROOT / "runs").glob("*/policy.zip")}
-    cited = {r["policy"] for _, r in ONE_RUN if r["success_rate"] > 0}
-    assert cited <= zips, f"cited, without policy.zip: {sorted(cited - zips)}"
+    kept = set(R.kept_policies())
+    assert zips == kept, f"policy.zip without a docs' row: {sorted(zips - kept)}; missing: {sorted(kept - zips)}"
+    assert {"reach_sac_her", "pnp_sac_dagger_hold", "stack_sac_dagger_phase", "rack_sac_dagger_ref"} <= kept
     for name in META:
         assert (ROOT / "runs" / name / "curve.json").is_file(), f"runs/{name} has no curve.json"

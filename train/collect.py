@@ -2,7 +2,7 @@
 
     python -m train.collect --env GantryReach-v0 --policy scripted --episodes 200 \\
         --dataset gantry/reach-scripted-v0 [--seed 0] [--control-type ee] [--data-dir DIR]
-    python -m train.collect --env GantryPickAndPlace-v0 --policy runs/pnp_sac_dagger/policy.zip \\
+    python -m train.collect --env GantryPickAndPlace-v0 --policy runs/pnp_sac_dagger_hold/policy.zip \\
         --episodes 100 --dataset gantry/pnp-sac-v0
 
 Written with Minari's own API: ``minari.DataCollector`` wraps one env made with

@@ -149,6 +149,30 @@ def best_learned(env_id: str, root: Path = ROOT) -> tuple[str, dict[str, Any]] |
     return max(pool, key=lambda fr: (round(fr[1]["success_rate"], 6), -(fr[1]["train_env_steps"] or 0)))
 
 
+def kept_policies(root: Path = ROOT) -> list[str]:
+    """The runs whose ``policy.zip`` is committed: the first training seed of each headline row and the best
+    policy per id of each one-run comparison, where it succeeds at all. Every other run (superseded or
+    failed) keeps its ``policy.json``, ``curve.json`` and log, not its model."""
+    import gantry_env
+
+    kept = [runs_of(b[1])[0] for eid in gantry_env.ENV_IDS if (b := best_learned(eid, root)) is not None]
+    for rows in comparisons(root).values():
+        learned = [r for r in rows if r["policy"] != "scripted IK"]
+        if not learned or any(r.get("n_seeds", 1) > 1 for r in learned):
+            continue
+        for env_id in dict.fromkeys(r["env_id"] for r in learned):
+            kept.append(max((r for r in learned if r["env_id"] == env_id), key=lambda r: r["success_rate"])["policy"])
+    rate = {name: r["success_rate"] for _, r in learned_rows(root) for name in [r["policy"], *runs_of(r)]}
+    return sorted({name for name in kept if rate.get(name, 0.0) > 0.0})
+
+
+def kept_policies_block(root: Path = ROOT) -> str:
+    """The committed policies, with the env id each was trained on."""
+    rows = [[f"`runs/{name}/policy.zip`", f"`{run_meta(name, root)['env_id']}`", method(run_meta(name, root))]
+            for name in kept_policies(root)]  # fmt: skip
+    return table(["policy", "id", "method"], rows)
+
+
 def scripted_result(env_id: str, control_type: str, root: Path = ROOT) -> dict[str, Any] | None:
     """The scripted controller's 1,000-episode result file of an id and control type, if committed."""
     path = root / "benchmarks" / "results" / "scripted" / f"{env_id}_{control_type}.json"
@@ -670,7 +694,8 @@ def documented_commands(text: str) -> list[tuple[int, str, list[str]]]:
 
 def command_problems(pages: dict[Path, str], root: Path = ROOT) -> list[str]:
     """The documented commands of the pages that their module does not take today (options by whole names),
-    and those of a module no parser is known for (``gantry_env.report.*`` and the like run as scripts)."""
+    or that name a committed policy (``runs/NAME/policy.zip``) that is not there. Commands of other modules
+    (``gantry_env.report.*`` and the like) are not parsed."""
     import contextlib
     import io
 
@@ -680,12 +705,14 @@ def command_problems(pages: dict[Path, str], root: Path = ROOT) -> list[str]:
         for line, module, argv in documented_commands(text):
             if module not in parsers:
                 continue
+            where = path.relative_to(root) if path.is_relative_to(root) else path
+            missing = [w for w in argv if re.fullmatch(r"runs/\w+/policy\.zip", w) and not (root / w).is_file()]
+            problems += [f"{where}:{line}: {w} is not committed" for w in missing]
             err = io.StringIO()
             try:
                 with contextlib.redirect_stderr(err):
                     parsers[module]().parse_args(argv)
             except SystemExit:
-                where = path.relative_to(root) if path.is_relative_to(root) else path
                 problems.append(f"{where}:{line}: python -m {module} {shlex.join(argv)}: {err.getvalue().strip()}")
     return problems
 
@@ -723,6 +750,7 @@ TABLES: dict[str, Callable[[Path], str]] = {
     "fk_checks": fk_checks_table,
     "workspace": workspace_table,
     "circle": circle_table,
+    "kept_policies": kept_policies_block,
 }
 
 
