@@ -1,4 +1,4 @@
-"""Rendered pictures of the gantry and of each task (PNG), for the README and `make demo`.
+"""Rendered pictures of the gantry and of each task (PNG), for the docs and `make demo`.
 
 ``python -m train.pictures --out DIR``
 """

@@ -48,7 +48,7 @@ VERSIONED_PACKAGES = ("gantry-env", "mujoco", "numpy", "gymnasium", "torch", "st
 
 def software_versions() -> dict[str, str | None]:
     """The installed release of each of VERSIONED_PACKAGES (None: not installed) and Python's, as result files
-    record them: a MuJoCo release moves learned policies' success rates by a few episodes (README)."""
+    record them: a MuJoCo release moves learned policies' success rates by a few episodes (docs/results.md)."""
     import platform
     from importlib import metadata
 

@@ -119,7 +119,7 @@ ARM_LINK_MASSES = {  # sums to 5.7
 MASS_ARM = sum(ARM_LINK_MASSES.values())
 
 # --------------------------------------------------------------------------------------------
-# Actuation (the report's URDF had zero limits; these are chosen and documented in README).
+# Actuation (the report's URDF had zero limits; these are chosen and documented in docs/kinematics.md).
 # Position servos u = kp (q_ref - q) - kv qdot, clipped to +-FORCE_LIMIT. Velocity limits are what
 # the command interface (gantry_env.robot) enforces: q_ref moves at most VELOCITY_LIMIT * dt.
 # --------------------------------------------------------------------------------------------

@@ -43,7 +43,7 @@ class Servo(NamedTuple):
     damping: float  # [N s/m] or [N m s/rad]
 
 
-# Axis kind -> servo. Inertias at home (armature included), wn, zeta: see README / tests/test_model.py.
+# Axis kind -> servo. Inertias at home (armature included), wn, zeta: see docs/kinematics.md / tests/test_model.py.
 SERVOS: dict[str, Servo] = {
     # girder_x moves girder + crab + arm = 111.7 kg (+5 kg rotor): wn 30 rad/s.
     "axis_girder": Servo(kp=105_000.0, kv=6_900.0, armature=5.0, damping=100.0),
