@@ -37,18 +37,6 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 FETCH_PYTHON = ROOT / ".venv-fetch" / "bin" / "python"
 FETCH_ID = "FetchPickAndPlace-v4"
-#: (label, id, env arguments): the registered ids, and v2 at the first stage of train/hyperparams'
-#: pick-and-place curriculum (the box within 15 cm of the floor's centre, under the gripper's home)
-GANTRY_CASES: tuple[tuple[str, str, dict[str, Any]], ...] = (
-    ("GantryPickAndPlace-v0", "GantryPickAndPlace-v0", {}),
-    ("GantryPickAndPlace-v1", "GantryPickAndPlace-v1", {}),
-    ("GantryPickAndPlace-v2", "GantryPickAndPlace-v2", {}),
-    (
-        "GantryPickAndPlace-v2, curriculum stage 0",
-        "GantryPickAndPlace-v2",
-        {"object_region": ((-0.15, -0.15), (0.15, 0.15)), "goal_separation": (0.08, 0.15)},
-    ),
-)
 LIFT = 0.02  # [m] above the box's start
 N_SAMPLED_GOAL = 4
 SUCCESS_DISTANCE = 0.05  # [m] both tasks' threshold
@@ -130,6 +118,16 @@ def subtree_geoms(model: Any, root_body: int) -> np.ndarray:
     return inside[model.geom_bodyid]
 
 
+def gantry_cases() -> list[tuple[str, str, dict[str, Any]]]:
+    """(label, id, env arguments): the registered ids, and v2 at the first stage of the pick-and-place
+    curriculum of training (the box within 15 cm of the point under the gripper's home position)."""
+    from train.curriculum import PRESETS
+
+    ids = ("GantryPickAndPlace-v0", "GantryPickAndPlace-v1", "GantryPickAndPlace-v2")
+    stage0 = PRESETS["pick_and_place"]["stages"][0]
+    return [(eid, eid, {}) for eid in ids] + [(f"{ids[-1]}, curriculum stage 0", ids[-1], stage0)]
+
+
 def measure_gantry(label: str, env_id: str, env_kwargs: dict[str, Any], episodes: int, seed: int) -> dict[str, Any]:
     import gymnasium
     import mujoco
@@ -200,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     from benchmarks.machine import command_line, machine_label
     from gantry_env.fileio import write_json_atomic
 
-    rows = [measure_gantry(*case, args.episodes, args.seed) for case in GANTRY_CASES]
+    rows = [measure_gantry(*case, args.episodes, args.seed) for case in gantry_cases()]
     if not args.no_fetch:
         if not FETCH_PYTHON.exists():
             p.error(f"no {FETCH_PYTHON.relative_to(ROOT)}: run benchmarks/setup_fetch_venv.sh, or pass --no-fetch")

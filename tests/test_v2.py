@@ -164,16 +164,27 @@ def test_curriculum_advances_on_the_success_rate_of_its_window() -> None:
     assert not any(cur.record(1.0) for _ in range(10))  # the registered distribution is the last
 
 
+def test_named_curriculum_ends_on_the_registered_distribution() -> None:
+    cur = Curriculum("pick_and_place")
+    assert cur.stages[-1] == {} and len(cur.stages) >= 2
+    env = gymnasium.make("GantryPickAndPlace-v2")
+    for stage in cur.stages:  # every stage is one the env takes
+        env.unwrapped.set_reset_distribution(**stage)
+    first = pnp.check_distribution(**cur.stages[0])
+    assert first["goal_separation"][0] > env.unwrapped.task.distance_threshold  # no episode starts solved
+
+
 @pytest.mark.parametrize(
     ("config", "message"),
     [
+        ("nearest_first", "unknown curriculum"),
         ({"stages": []}, "non-empty list"),
         ({"stages": [{}], "window": 0}, "window"),
         ({"stages": [{}], "advance_at": 0.0}, "advance_at"),
         ({"stages": [{}], "speed": 1}, "unknown curriculum key"),
     ],
 )
-def test_bad_curriculum_is_reported(config: dict[str, object], message: str) -> None:
+def test_bad_curriculum_is_reported(config: dict[str, object] | str, message: str) -> None:
     with pytest.raises(CurriculumError, match=message):
         Curriculum(config)
 

@@ -1,13 +1,13 @@
 """A curriculum over the reset distribution: training starts on near boxes and goals and widens as success rises.
 
-In a hyperparameter entry (``train/hyperparams/<algo>.yml``)::
+In a hyperparameter entry (``train/hyperparams/<algo>.yml``), the name of one of :data:`PRESETS`
+(``curriculum: pick_and_place``) or a mapping of the same form::
 
     curriculum:
       window: 200         # training episodes whose success rate decides
       advance_at: 0.5     # next stage once that rate reaches this
       stages:             # the env's set_reset_distribution arguments of each stage, easiest first
-        - {object_region: [[-0.15, -0.15], [0.15, 0.15]], goal_separation: [0.0, 0.15]}
-        - {object_region: [[-0.5, -0.35], [0.5, 0.35]], goal_separation: [0.1, 0.5]}
+        - {object_region: [[0.05, -0.15], [0.35, 0.15]], goal_separation: [0.08, 0.15]}
 
 After the last listed stage comes the id's registered distribution (all arguments left to their
 defaults), where training then stays. Only the training env follows the curriculum: validation and
@@ -24,6 +24,20 @@ from typing import Any
 from gantry_env.errors import GantryError
 
 KEYS = ("window", "advance_at", "stages")
+#: named curricula. pick_and_place: the box first within 15 cm of the point under the gripper's home
+#: position (x 0.2 m) and the goal 8-15 cm from it, then a 1.0 x 0.7 m region and 10-40 cm, then the
+#: whole floor and 30 cm-1 m, then the registered distribution (the whole floor, 0.5 m and more)
+PRESETS: dict[str, dict[str, Any]] = {
+    "pick_and_place": {
+        "window": 200,
+        "advance_at": 0.5,
+        "stages": [
+            {"object_region": [[0.05, -0.15], [0.35, 0.15]], "goal_separation": [0.08, 0.15]},
+            {"object_region": [[-0.3, -0.35], [0.7, 0.35]], "goal_separation": [0.1, 0.4]},
+            {"goal_separation": [0.3, 1.0]},
+        ],
+    },
+}
 
 
 class CurriculumError(ValueError):
@@ -33,9 +47,15 @@ class CurriculumError(ValueError):
 class Curriculum:
     """Stages of the reset distribution, advanced on the success rate of the last ``window`` episodes."""
 
-    def __init__(self, config: Mapping[str, Any], stage: int = 0) -> None:
+    def __init__(self, config: Mapping[str, Any] | str, stage: int = 0) -> None:
+        if isinstance(config, str):
+            if config not in PRESETS:
+                raise CurriculumError(f"unknown curriculum {config!r}; named ones: {list(PRESETS)}")
+            config = PRESETS[config]
         if not isinstance(config, Mapping):
-            raise CurriculumError(f"curriculum must be a mapping with keys {list(KEYS)}; got {config!r}")
+            raise CurriculumError(
+                f"curriculum must be a name of {list(PRESETS)} or a mapping with keys {list(KEYS)}; got {config!r}"
+            )
         unknown = sorted(set(config) - set(KEYS))
         if unknown:
             raise CurriculumError(f"unknown curriculum key(s) {unknown}; valid: {list(KEYS)}")

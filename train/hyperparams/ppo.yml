@@ -68,13 +68,7 @@ GantryPickAndPlaceDense-v2: &pnp2
   batch_size: 512
   gamma: 0.99
   policy_kwargs: {net_arch: [256, 256, 256]}
-  curriculum:
-    window: 200
-    advance_at: 0.5
-    stages:
-      - {object_region: [[-0.15, -0.15], [0.15, 0.15]], goal_separation: [0.08, 0.15]}
-      - {object_region: [[-0.4, -0.3], [0.4, 0.3]], goal_separation: [0.1, 0.4]}
-      - {goal_separation: [0.3, 1.0]}
+  curriculum: pick_and_place  # train/curriculum.py
 
 GantryPickAndPlace-v2:
   <<: *pnp2

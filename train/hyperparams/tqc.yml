@@ -52,13 +52,7 @@ GantryPickAndPlace-v2: &pnp2
   gradient_steps: 2
   top_quantiles_to_drop_per_net: 2
   policy_kwargs: {net_arch: [256, 256], n_critics: 2, n_quantiles: 25}
-  curriculum:
-    window: 200
-    advance_at: 0.5
-    stages:
-      - {object_region: [[-0.15, -0.15], [0.15, 0.15]], goal_separation: [0.08, 0.15]}
-      - {object_region: [[-0.4, -0.3], [0.4, 0.3]], goal_separation: [0.1, 0.4]}
-      - {goal_separation: [0.3, 1.0]}
+  curriculum: pick_and_place  # train/curriculum.py
 
 GantryPickAndPlaceDense-v2:
   <<: *pnp2
