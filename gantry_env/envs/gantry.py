@@ -71,16 +71,21 @@ class GantryEnv(MujocoEnv):
 
     ## Rewards
     ``reward_type="sparse"``: 0 if the achieved goal is within ``distance_threshold`` of the goal, -1
-    otherwise. ``"dense"``: reach: ``-distance_weight * distance``; pick-and-place:
+    otherwise. ``"dense"``: reach: ``-distance_weight * distance``; pick-and-place v0/v1:
     ``reach`` (-w * |box - tcp|), ``grasp`` (+w if the pads hold the box), ``lift`` (+w * lifted
     fraction of 5 cm while held), ``carry`` (-w * |box - goal| while held), ``place`` (-w * |box - goal|);
+    pick-and-place v2, staged, in [0, 1]: ``reach`` (w * closeness of box and tcp, full once held),
+    ``grasp`` (w while held), ``place`` (w * closeness of box and goal while held), ``success`` (w on
+    success, every stage full), w = 0.25 each, so that each stage of the way scores above the one before;
     each term is in ``info["reward_<term>"]`` and their sum is the reward. ``compute_reward`` is
     vectorised over a leading batch dimension (HER).
 
     ## Starting State
     The ``home`` keyframe (gantry centred, arm bent, gripper down and open); goal (and box) drawn from
     ``self.np_random`` only, or given with ``reset(options={"goal": xyz, "object": xyz})`` (v1 also
-    ``"object_yaw"``).
+    ``"object_yaw"``). Pick-and-place's distribution takes the arguments ``object_region``,
+    ``goal_separation`` and ``air_goal_probability`` (defaults: the registered distribution), and
+    :meth:`set_reset_distribution` changes it between episodes (a curriculum).
 
     ## Episode End
     Never terminates (``compute_terminated`` is False, as in gymnasium-robotics); truncated by the
@@ -104,6 +109,8 @@ class GantryEnv(MujocoEnv):
       in the tcp frame, unstable physics truncates the episode with ``info["physics_unstable"]``; the
       tcp pose and Jacobian of the command law and the observation from MuJoCo's kinematics, the
       constraints solved as one island.
+    - v2: the two-state gripper (a positive number opens, any other closes, 10 mm per step); the staged
+      dense rewards, in [0, 1]. Spaces, scene and every other rule as v1.
     """
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": 25}
