@@ -35,12 +35,12 @@ ENV_TABLE: tuple[tuple[str, type[Task], str, tuple[int, ...]], ...] = (
     ("ReachDense", Reach, "dense", (0, 1, 2)),
     ("PickAndPlace", PickAndPlace, "sparse", (0, 1, 2)),
     ("PickAndPlaceDense", PickAndPlace, "dense", (0, 1, 2)),
-    ("Stack", Stack, "sparse", (1,)),
-    ("StackDense", Stack, "dense", (1,)),
-    ("RackRetrieve", RackRetrieve, "sparse", (1,)),
-    ("RackRetrieveDense", RackRetrieve, "dense", (1,)),
-    ("RackStore", RackStore, "sparse", (1,)),
-    ("RackStoreDense", RackStore, "dense", (1,)),
+    ("Stack", Stack, "sparse", (1, 2)),
+    ("StackDense", Stack, "dense", (1, 2)),
+    ("RackRetrieve", RackRetrieve, "sparse", (1, 2)),
+    ("RackRetrieveDense", RackRetrieve, "dense", (1, 2)),
+    ("RackStore", RackStore, "sparse", (1, 2)),
+    ("RackStoreDense", RackStore, "dense", (1, 2)),
 )
 
 #: id -> (kwargs, max_episode_steps) of every id registered through :func:`register_task`

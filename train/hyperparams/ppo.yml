@@ -38,7 +38,7 @@ GantryPickAndPlaceDense-v1:
 GantryPickAndPlace-v1:
   <<: *pnp
 
-GantryStackDense-v1:
+GantryStackDense-v1: &stack
   <<: *pnp
   teacher: {demo_episodes: 300, bc_updates: 8000, dagger_iterations: 8, dagger_episodes: 100, dagger_updates: 4000}
 
@@ -78,3 +78,22 @@ GantryReachDense-v2:
 
 GantryReach-v2:
   <<: *ppo
+
+# v2 of the stack and the rack (the two-state gripper, the staged dense reward in [0, 1]): v1's settings
+GantryStackDense-v2:
+  <<: *stack
+
+GantryStack-v2:
+  <<: *pnp
+
+GantryRackRetrieveDense-v2:
+  <<: *rack
+
+GantryRackRetrieve-v2:
+  <<: *rack
+
+GantryRackStoreDense-v2:
+  <<: *rack
+
+GantryRackStore-v2:
+  <<: *rack

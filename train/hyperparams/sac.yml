@@ -132,3 +132,22 @@ GantryReach-v2:
 GantryReachDense-v2:
   <<: *her
   gamma: 0.98
+
+# v2 of the stack and the rack (the two-state gripper, the staged dense reward in [0, 1]): v1's settings
+GantryStack-v2:
+  <<: *stack
+
+GantryStackDense-v2:
+  <<: *stack
+
+GantryRackRetrieve-v2:
+  <<: *rack
+
+GantryRackRetrieveDense-v2:
+  <<: *rack
+
+GantryRackStore-v2:
+  <<: *rack
+
+GantryRackStoreDense-v2:
+  <<: *rack

@@ -3,7 +3,23 @@
 This file is the whole task family: the rack it adds to the scene (a static shelving unit, 3 levels x
 2 bays, moved to a random place and yaw at every reset), the box (with its pad-box contacts), the
 observation fields, goal sampling and reset options, the reward terms, the success rule and the
-scripted expert. v1 only (collisions, orientation control).
+scripted expert. v1 and later (collisions, orientation control).
+
+The dense reward, v1: reach, grasp, extract, carry, place, released (see ``Rack.compute_terms``). v2
+(``staged_weights``): staged, each term bounded in [0, its weight] and full once a later stage is
+reached, "in place" meaning the box within the threshold of its goal, at its height, and let go:
+
+- ``reach`` 0.2: closeness(|box - tcp|, 0.1 m), full while the box is held or in place;
+- ``grasp`` 0.2: while held (or in place);
+- ``extract`` 0.2: while held, the fraction of 10 cm (``EXTRACT_DISTANCE``) the box has left its start
+  (retrieve: pulled out of its slot; store: lifted off the floor), full in place;
+- ``place`` 0.2: while held, closeness(|box - goal|, 0.2 m) (carried to the floor goal / pushed into
+  the slot), full in place;
+- ``success`` 0.2: on success (in place and at rest).
+
+``closeness(d, scale) = 1 - (2/pi) atan(d / scale)`` (tasks.base). The reward lies in [0, 1]: below
+0.2 before the grasp, at least 0.4 while held, 0.8 once let go in place, 1 on success, so every stage
+of the expert's way (reach, grasp, extract, carry, release, rest) scores above the one before it.
 
 The rack's frame: origin on the floor at the centre of its footprint, x pointing into the rack
 through its open face (the approach direction), y along the face, z up. Its yaw is the angle of
@@ -19,14 +35,17 @@ from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
+from numpy.typing import NDArray
 
 from gantry_env.envs.observation import ObsField, ObsLayout
 from gantry_env.envs.robot import ROBOT_OBS_V1, WORLD_BOUND, gripper_yaw, tcp_rotation
-from gantry_env.envs.tasks.base import FloatArray, Task, info_column
+from gantry_env.envs.tasks.base import FloatArray, Task, closeness, info_column
 from gantry_env.envs.tasks.pick_and_place import (
     FLOOR_HIGH,
     FLOOR_LOW,
     PICK_AND_PLACE_FIELDS,
+    PLACE_SCALE,
+    REACH_SCALE,
     add_box,
     box_yaw,
     grasp_from_obs,
@@ -413,12 +432,15 @@ class ScriptedRackStore(ScriptedRack):
 
 # --- the task ------------------------------------------------------------------------------------
 class Rack(Task):
-    """The rack family: ``mode="retrieve"`` (slot to floor) or ``"store"`` (floor to slot)."""
+    """The rack family: ``mode="retrieve"`` (slot to floor) or ``"store"`` (floor to slot); dense terms (v1)
+    reach, grasp, extract, carry, place, released, (v2, staged) reach, grasp, extract, place, success (see
+    the module's docstring)."""
 
     name = "rack"
     max_episode_steps = 400  # the scripted expert needs at most 200 (1,000 seeded episodes per id and control type)
     obs_fields = RACK_FIELDS
     reward_weights = {"reach": 1.0, "grasp": 0.25, "extract": 0.25, "carry": 1.0, "place": 1.0, "released": 0.25}
+    staged_weights = {"reach": 0.2, "grasp": 0.2, "extract": 0.2, "place": 0.2, "success": 0.2}
     control_types = ("ee_pose", "joints")
     scripted_policy: ClassVar[type[ScriptedPolicy]] = ScriptedRack
     mode: str = "retrieve"
@@ -601,7 +623,11 @@ class Rack(Task):
         }
 
     # --- success and reward ---------------------------------------------------------------------
-    def _success(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Any) -> FloatArray:
+    def _in_place_and_rest(
+        self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Any
+    ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+        """Whether the box is in place (within the threshold of its goal, at its height, let go) and
+        whether it is at rest (bool, (...) each)."""
         a = np.asarray(achieved_goal, dtype=np.float64)
         g = np.asarray(desired_goal, dtype=np.float64)
         d = np.linalg.norm(a - g, axis=-1)
@@ -609,7 +635,10 @@ class Rack(Task):
         level = np.abs(a[..., 2] - g[..., 2]) < REST_HEIGHT
         rest = info_column(info, "box_speed", shape) < REST_SPEED
         free = info_column(info, "grasped", shape) < 0.5
-        return ((d < self.distance_threshold) & level & rest & free) * 1.0
+        return np.logical_and.reduce([d < self.distance_threshold, level, free]), rest
+
+    def _success(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Any) -> FloatArray:
+        return np.logical_and(*self._in_place_and_rest(achieved_goal, desired_goal, info)) * 1.0
 
     def success(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Mapping[str, Any]) -> float:
         """The box within the threshold of its goal, at its height (on the floor / its shelf), at rest, released."""
@@ -631,6 +660,10 @@ class Rack(Task):
         shape = d.shape
         w = self.weights
         held = info_column(info, "grasped", shape)
+        if self.staged:
+            tcp_d, extracted = info_column(info, "tcp_distance", shape), info_column(info, "extracted", shape)
+            in_place, rest = self._in_place_and_rest(a, g, info)
+            return self.staged_terms(d, held, tcp_d, extracted, in_place, np.logical_and(in_place, rest) * 1.0)
         placed = d < self.distance_threshold
         return {
             "reach": -w["reach"] * info_column(info, "tcp_distance", shape) * ~placed,
@@ -639,6 +672,29 @@ class Rack(Task):
             "carry": -w["carry"] * held * d,
             "place": -w["place"] * d,
             "released": w["released"] * self._success(a, g, info),
+        }
+
+    def staged_terms(
+        self,
+        d: FloatArray,
+        held: FloatArray,
+        tcp_distance: FloatArray,
+        extracted: FloatArray,
+        in_place: NDArray[np.bool_],
+        success: FloatArray,
+    ) -> dict[str, FloatArray]:
+        """v2's staged reward (the module's docstring) from the box-goal distance ``d``, the grasp test
+        ``held``, the box-tcp distance, the extracted fraction, whether the box is let go in place, and
+        the success (each (...))."""
+        w = self.weights
+        grasped = np.asarray(held) > 0.5
+        after = np.logical_or(grasped, in_place)
+        return {
+            "reach": w["reach"] * np.where(after, 1.0, closeness(tcp_distance, REACH_SCALE)),
+            "grasp": w["grasp"] * after,
+            "extract": w["extract"] * np.where(in_place, 1.0, grasped * extracted),
+            "place": w["place"] * np.where(in_place, 1.0, grasped * closeness(d, PLACE_SCALE)),
+            "success": w["success"] * np.asarray(success, dtype=np.float64),
         }
 
 

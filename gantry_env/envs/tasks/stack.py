@@ -2,7 +2,26 @@
 
 This file is the whole task: the boxes it adds to the scene (each with its pad-box contacts), its
 observation fields, goal sampling and reset options, reward terms, success and its scripted policy.
-Box 0 goes at the bottom, on the target footprint; box k on box k-1. v1 only (collisions, any yaw).
+Box 0 goes at the bottom, on the target footprint; box k on box k-1. v1 and later (collisions, any yaw).
+
+The dense reward, v1: reach, grasp, lift, carry, place, released, standing (see ``Stack.compute_terms``).
+v2 (``staged_weights``): staged, box by box in order, each term bounded in [0, its weight] and full
+once a later stage is reached; with s the boxes stacked from the bottom (each within the threshold of
+its place and not held) and k = s the box to move now:
+
+- ``reach`` 0.2: (s + closeness(|box k - tcp|, 0.1 m)) / n, box k's part full while it is held;
+- ``grasp`` 0.2: (s + [box k held]) / n;
+- ``place`` 0.2: (s + [box k held] x closeness(|box k - its place|, 0.2 m)) / n;
+- ``stacked`` 0.2: s / n;
+- ``released`` 0.2: once every box is stacked (s = n: in place, none held).
+
+``closeness(d, scale) = 1 - (2/pi) atan(d / scale)`` (tasks.base). The reward lies in [0, 1]: with
+s boxes stacked it is at least 0.8 s / n, going for box s below (0.8 s + 0.2) / n, holding it at least
+(0.8 s + 0.4) / n and below (0.8 s + 0.6) / n, so every stage of the expert's way (reach, grasp, carry
+to its place and let go of each box in turn) scores above the one before it; 1 once the last box is let
+go in place, so on every success. The last term leaves out the success's rest condition: the boxes come
+to rest a few steps later, and as the expert's fingers leave the top box its speed can come back over
+0.05 m/s for one step, which under a success term would cost the expert 0.2 for it.
 """
 
 from __future__ import annotations
@@ -16,11 +35,13 @@ import numpy as np
 
 from gantry_env.envs.observation import ObsField, ObsLayout
 from gantry_env.envs.robot import ROBOT_OBS_V1, WORLD_BOUND, gripper_yaw, robot_obs, tcp_rotation, tcp_rotations
-from gantry_env.envs.tasks.base import FloatArray, Task, info_column
+from gantry_env.envs.tasks.base import FloatArray, Task, closeness, info_column
 from gantry_env.envs.tasks.pick_and_place import (
     FLOOR_HIGH,
     FLOOR_LOW,
     OBJECT_INITIAL_POS,
+    PLACE_SCALE,
+    REACH_SCALE,
     ScriptedPickAndPlace,
     add_box,
     box_yaw,
@@ -282,7 +303,8 @@ class ScriptedStack(ScriptedPolicy):
 
 # --- the task ------------------------------------------------------------------------------------
 class Stack(Task):
-    """Stack the boxes on the target in order; dense terms reach, grasp, lift, carry, place, released, standing."""
+    """Stack the boxes on the target in order; dense terms (v1) reach, grasp, lift, carry, place, released,
+    standing, (v2, staged) reach, grasp, place, stacked, released (see the module's docstring)."""
 
     name = "stack"
     max_episode_steps = 600  # the scripted expert needs at most 312 steps (2 boxes), 459 (3 boxes) in 1,000 episodes
@@ -296,6 +318,7 @@ class Stack(Task):
         "released": 0.25,
         "standing": 0.25,
     }
+    staged_weights = {"reach": 0.2, "grasp": 0.2, "place": 0.2, "stacked": 0.2, "released": 0.2}
     option_keys: tuple[str, ...] = ("objects", "object_yaws", "target")
     scripted_policy = ScriptedStack
 
@@ -491,9 +514,11 @@ class Stack(Task):
         shape = d.shape[:-1]
         n = self.n
         w = self.weights
-        a = np.broadcast_to(np.asarray(achieved_goal, dtype=np.float64), (*shape, 3 * n)).reshape(*shape, n, 3)
         grasped = np.stack([info_column(info, f"grasped_{k}", shape) for k in range(n)], axis=-1)  # (..., n)
         tcp_d = np.stack([info_column(info, f"tcp_distance_{k}", shape) for k in range(n)], axis=-1)
+        if self.staged:
+            return self.staged_terms(d, grasped, tcp_d)
+        a = np.broadcast_to(np.asarray(achieved_goal, dtype=np.float64), (*shape, 3 * n)).reshape(*shape, n, 3)
         placed = d < self.distance_threshold
         stage = np.sum(np.cumprod(placed, axis=-1), axis=-1)  # (...) boxes in place from the bottom
         any_held = np.any(grasped > 0.5, axis=-1)
@@ -516,6 +541,29 @@ class Stack(Task):
             "place": -w["place"] * np.sum(d, axis=-1),
             "released": w["released"] * (all_placed & ~any_held),
             "standing": w["standing"] * self._success(d, info),
+        }
+
+    def staged_terms(self, d: FloatArray, grasped: FloatArray, tcp_distance: FloatArray) -> dict[str, FloatArray]:
+        """v2's staged reward (the module's docstring) from each box's distance to its place ``d``, grasp
+        test ``grasped`` and distance to the tcp ``tcp_distance`` (..., n)."""
+        w = self.weights
+        n = self.n
+        stacked = (d < self.distance_threshold) & (grasped < 0.5)  # (..., n)
+        s = np.sum(np.cumprod(stacked, axis=-1), axis=-1)  # (...) boxes stacked from the bottom
+        todo = s < n
+        pick = np.expand_dims(np.minimum(s, n - 1), -1)  # box k = s, the one to move now
+
+        def of_k(x: FloatArray) -> FloatArray:
+            return np.take_along_axis(x, pick, axis=-1)[..., 0]
+
+        held = (of_k(grasped) > 0.5) & todo
+        reach = np.where(held, 1.0, closeness(of_k(tcp_distance), REACH_SCALE)) * todo
+        return {
+            "reach": w["reach"] * (s + reach) / n,
+            "grasp": w["grasp"] * (s + held) / n,
+            "place": w["place"] * (s + held * closeness(of_k(d), PLACE_SCALE)) / n,
+            "stacked": w["stacked"] * s / n,
+            "released": w["released"] * (s == n),
         }
 
 
