@@ -457,6 +457,22 @@ def collision_cost_table(root: Path = ROOT) -> str:
     return table(["scene", "box", "home [µs / step]", "random commands [µs / step]"], rows, "llrr")
 
 
+def exploration_table(root: Path = ROOT) -> str:
+    """``benchmarks/results/exploration.json``: what uniform random actions do to the box, per env."""
+    d = _bench(root, "exploration")
+    lift = f"{100 * d['lift_m']:g} cm"
+
+    def pct(x: float) -> str:
+        return f"{100 * x:.1f} %"
+
+    rows = [[f"`{e['env']}`" if "," not in e["env"] else e["env"], f"{e['episodes']:,}", pct(e["touch"]),
+             pct(e["grasp"]), pct(e["lift"]), pct(e["fingers_wider_than_box"]), pct(e["informative_relabels"])]
+            for e in d["envs"]]  # fmt: skip
+    header = ["env", "episodes", "touch the box", "grasp", f"lift {lift}", "fingers wider than the box (steps)",
+              f"informative HER relabels ({d['n_sampled_goal']} per transition)"]  # fmt: skip
+    return table(header, rows, "lrrrrrr")
+
+
 # ----------------------------------------------------------------------------------------------
 # tables: the robot
 # ----------------------------------------------------------------------------------------------
@@ -746,6 +762,7 @@ TABLES: dict[str, Callable[[Path], str]] = {
     "throughput_async": throughput_async_table,
     "vector_throughput": vector_throughput_table,
     "collision_cost": collision_cost_table,
+    "exploration": exploration_table,
     "servos": servos_table,
     "fk_checks": fk_checks_table,
     "workspace": workspace_table,
