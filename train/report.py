@@ -6,12 +6,14 @@ A page holds a generated table between two markers::
     ...
     <!-- /generated:NAME -->
 
-and ``python -m train.report`` rewrites what is between them with :data:`TABLES` ``[NAME]`` (a block
-named ``compare...`` is the table of ``runs/<NAME>/comparison.json``), leaving the rest of the page as
-it is. The tables come from the registry (``gantry_env.registration``: ids, tasks, spaces, episode
-limits), the compiled model, and the committed results: ``benchmarks/results/*.json``,
-``runs/compare*/comparison.json`` and ``runs/*/policy.json``. ``--check`` writes nothing and exits
-with 1 when a page is not what the generator writes (the test suite runs it).
+and ``python -m train.report`` rewrites what is between them in README.md and every ``docs/*.md`` with
+:data:`TABLES` ``[NAME]`` (a block named ``compare...`` is the table of ``runs/<NAME>/comparison.json``,
+one named ``obs-ID`` the observation layout of id ``ID``), leaving the rest of the page as it is. The
+tables come from the registry (``gantry_env.registration``: ids, tasks, spaces, episode limits), the
+compiled model, and the committed results: ``benchmarks/results/*.json``, ``docs/figures/*.json``,
+``runs/compare*/comparison.json`` and ``runs/*/policy.json``. Every documented ``python -m`` command of
+those pages must parse with its module's parser. ``--check`` writes nothing and exits with 1 when a
+page is not what the generator writes (``tests/test_report.py`` checks the same).
 
 Commands: each run's training command is the one its ``policy.json`` recorded, with the options that
 today's defaults would set otherwise spelled out (:func:`reproduce_command`), so that the documented
