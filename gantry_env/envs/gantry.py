@@ -77,8 +77,10 @@ class GantryEnv(MujocoEnv):
     pick-and-place v2, staged, in [0, 1]: ``reach`` (w * closeness of box and tcp, full once held),
     ``grasp`` (w while held), ``place`` (w * closeness of box and goal while held), ``success`` (w on
     success, every stage full), w = 0.25 each, so that each stage of the way scores above the one before;
-    each term is in ``info["reward_<term>"]`` and their sum is the reward. ``compute_reward`` is
-    vectorised over a leading batch dimension (HER).
+    stack and rack v2, staged likewise, in [0, 1] (their terms and scales: the docstrings of
+    :mod:`gantry_env.envs.tasks.stack` and :mod:`gantry_env.envs.tasks.rack`); each term is in
+    ``info["reward_<term>"]`` and their sum is the reward. ``compute_reward`` is vectorised over a
+    leading batch dimension (HER).
 
     ## Starting State
     The ``home`` keyframe (gantry centred, arm bent, gripper down and open); goal (and box) drawn from

@@ -559,10 +559,10 @@ class Stack(Task):
         held = (of_k(grasped) > 0.5) & todo
         reach = np.where(held, 1.0, closeness(of_k(tcp_distance), REACH_SCALE)) * todo
         return {
-            "reach": w["reach"] * (s + reach) / n,
-            "grasp": w["grasp"] * (s + held) / n,
-            "place": w["place"] * (s + held * closeness(of_k(d), PLACE_SCALE)) / n,
-            "stacked": w["stacked"] * s / n,
+            "reach": w["reach"] * ((s + reach) / n),
+            "grasp": w["grasp"] * ((s + held) / n),
+            "place": w["place"] * ((s + held * closeness(of_k(d), PLACE_SCALE)) / n),
+            "stacked": w["stacked"] * (s / n),
             "released": w["released"] * (s == n),
         }
 
