@@ -206,8 +206,15 @@ def main(argv: list[str] | None = None) -> int:
                "--seed", str(args.seed)]  # fmt: skip
         out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
         rows.append(json.loads(out.strip().splitlines()[-1]))
-    result = {"machine": machine_label(), "command": command_line("benchmarks.exploration", argv), "lift_m": LIFT,
-              "n_sampled_goal": N_SAMPLED_GOAL, "success_distance": SUCCESS_DISTANCE, "seed": args.seed, "envs": rows}  # fmt: skip
+    result = {
+        "machine": machine_label(),
+        "command": command_line("benchmarks.exploration", argv),
+        "lift_m": LIFT,
+        "n_sampled_goal": N_SAMPLED_GOAL,
+        "success_distance": SUCCESS_DISTANCE,
+        "seed": args.seed,
+        "envs": rows,
+    }
     write_json_atomic(args.out, result)
     print(f"{'env':42s} touch  grasp  lift   wide   informative relabels")
     for r in rows:

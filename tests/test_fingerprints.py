@@ -68,7 +68,7 @@ def committed() -> dict[str, str]:
 def test_seeded_episode_is_bit_identical_to_the_committed_one(env_id: str, control_type: str) -> None:
     key = f"{env_id}/{control_type}"
     table = committed()
-    assert key in table, f"no committed fingerprint for {key}: a new id adds it with python -m tests.test_fingerprints --add"
+    assert key in table, f"no committed fingerprint for {key}: add it with python -m tests.test_fingerprints --add"
     assert fingerprint(env_id, control_type) == table[key], (
         f"{key}: a seeded episode differs from the committed one. A published id's reward, reset "
         "distribution and dynamics must not change: make a new version of the id instead"
