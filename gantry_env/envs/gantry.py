@@ -14,6 +14,7 @@ from gymnasium import spaces
 from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 
 from gantry_env.envs.randomization import DomainRandomizer, check_randomize
+from gantry_env.envs.rendering import fit_to_frame
 from gantry_env.envs.robot import ACTION_SIZES, WORLD_BOUND, GantryRobot, check_version
 from gantry_env.envs.scene import scene_spec
 from gantry_env.envs.sim import GantrySim
@@ -192,9 +193,7 @@ class GantryEnv(MujocoEnv):
     # MujocoEnv calls this from __init__: the robot's scene with the task's objects, built with MjSpec.
     def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
         model = scene_spec(self.task, self.fullpath).compile()
-        # as MujocoEnv does: the offscreen buffer grows to the render size, never shrinks
-        model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
-        model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
+        fit_to_frame(model, self.width, self.height)  # software GL: the buffer and shadows sized to the frame
         return model, mujoco.MjData(model)
 
     # MujocoEnv calls this from __init__, before the robot exists; the robot sets the real space.
