@@ -64,8 +64,12 @@ def measure(width: int, height: int, camera: str, frames: int, seed: int) -> dic
         "env_render_ms": 1e3 * float(np.median(lean)),
         "scene_settings_ms": 1e3 * float(np.median(rich)),
         "env_settings": {"shadowsize": int(q.shadowsize), "offsamples": int(q.offsamples)},
-        "scene_settings": {"shadowsize": int(full.vis.quality.shadowsize), "offsamples": int(full.vis.quality.offsamples),
-                           "offwidth": int(full.vis.global_.offwidth), "offheight": int(full.vis.global_.offheight)},  # fmt: skip
+        "scene_settings": {
+            "shadowsize": int(full.vis.quality.shadowsize),
+            "offsamples": int(full.vis.quality.offsamples),
+            "offwidth": int(full.vis.global_.offwidth),
+            "offheight": int(full.vis.global_.offheight),
+        },
     }
 
 
@@ -92,7 +96,8 @@ def main(argv: list[str] | None = None) -> int:
     write_json_atomic(args.out, result)
     print(f"{'frame':>9s} {'camera':9s} {'env.render() ms':>16s} {'scene settings ms':>18s}")
     for r in rows:
-        print(f"{r['width']:>4d}x{r['height']:<4d} {r['camera']:9s} {r['env_render_ms']:16.1f} {r['scene_settings_ms']:18.1f}")
+        size = f"{r['width']}x{r['height']}"
+        print(f"{size:>9s} {r['camera']:9s} {r['env_render_ms']:16.1f} {r['scene_settings_ms']:18.1f}")
     return 0
 
 
