@@ -103,6 +103,16 @@ def test_reset_distribution_arguments_are_followed() -> None:
     assert np.all(goals[:, :2] >= pnp.FLOOR_LOW - 1e-12) and np.all(goals[:, :2] <= pnp.FLOOR_HIGH + 1e-12)
 
 
+def test_object_yaw_range_is_followed_and_is_for_v1_on() -> None:
+    env = gymnasium.make("GantryPickAndPlace-v2", object_yaw_range=(-0.2, 0.2))
+    yaws = [pnp.box_yaw(env.reset(seed=s)[0]["observation"][env.unwrapped.obs_layout["object_quat"]]) for s in range(200)]
+    assert -0.2 - 1e-9 <= min(yaws) and max(yaws) <= 0.2 + 1e-9 and max(yaws) - min(yaws) > 0.35
+    with pytest.raises(GantryValueError, match="v0's boxes lie at yaw 0"):
+        gymnasium.make("GantryPickAndPlace-v0", object_yaw_range=(-0.2, 0.2))
+    with pytest.raises(GantryValueError, match="object_yaw_range must be"):
+        gymnasium.make("GantryPickAndPlace-v2", object_yaw_range=(0.5, 4.0))
+
+
 def test_default_reset_distribution_is_the_registered_one() -> None:
     """The arguments' defaults draw exactly what the id draws without them."""
     b0, g0 = _resets(20)

@@ -7,7 +7,7 @@ In a hyperparameter entry (``train/hyperparams/<algo>.yml``), the name of one of
       window: 200         # training episodes whose success rate decides
       advance_at: 0.5     # next stage once that rate reaches this
       stages:             # the env's set_reset_distribution arguments of each stage, easiest first
-        - {object_region: [[0.05, -0.15], [0.35, 0.15]], goal_separation: [0.08, 0.15]}
+        - {object_region: [[0.05, -0.15], [0.35, 0.15]], goal_separation: [0.08, 0.15], object_yaw_range: [-0.2, 0.2]}
 
 After the last listed stage comes the id's registered distribution (all arguments left to their
 defaults), where training then stays. Only the training env follows the curriculum: validation and
@@ -25,15 +25,25 @@ from gantry_env.errors import GantryError
 
 KEYS = ("window", "advance_at", "stages")
 #: named curricula. pick_and_place: the box first within 15 cm of the point under the gripper's home
-#: position (x 0.2 m) and the goal 8-15 cm from it, then a 1.0 x 0.7 m region and 10-40 cm, then the
-#: whole floor and 30 cm-1 m, then the registered distribution (the whole floor, 0.5 m and more)
+#: position (x 0.2 m), lined up with the gripper within 0.2 rad, and the goal 8-15 cm from it; then a
+#: 1.0 x 0.7 m region, any of the box's distinct yaws (a quarter turn looks the same: +-pi/4) and
+#: 10-40 cm; then the whole floor and 30 cm-1 m; then the registered distribution (the whole floor,
+#: any yaw, 0.5 m and more)
 PRESETS: dict[str, dict[str, Any]] = {
     "pick_and_place": {
         "window": 200,
         "advance_at": 0.5,
         "stages": [
-            {"object_region": [[0.05, -0.15], [0.35, 0.15]], "goal_separation": [0.08, 0.15]},
-            {"object_region": [[-0.3, -0.35], [0.7, 0.35]], "goal_separation": [0.1, 0.4]},
+            {
+                "object_region": [[0.05, -0.15], [0.35, 0.15]],
+                "goal_separation": [0.08, 0.15],
+                "object_yaw_range": [-0.2, 0.2],
+            },
+            {
+                "object_region": [[-0.3, -0.35], [0.7, 0.35]],
+                "goal_separation": [0.1, 0.4],
+                "object_yaw_range": [-0.7854, 0.7854],
+            },
             {"goal_separation": [0.3, 1.0]},
         ],
     },

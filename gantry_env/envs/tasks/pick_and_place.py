@@ -39,6 +39,7 @@ DEFAULT_DISTRIBUTION: dict[str, Any] = {
     "object_region": (tuple(FLOOR_LOW), tuple(FLOOR_HIGH)),
     "goal_separation": (MIN_SEPARATION, math.inf),
     "air_goal_probability": AIR_GOAL_PROBABILITY,
+    "object_yaw_range": (-math.pi, math.pi),  # v1 and later (v0's boxes lie at yaw 0)
 }
 # v2's staged dense reward: the distance scales [m] of the reach and place stages (see closeness)
 REACH_SCALE = 0.1
@@ -226,7 +227,10 @@ class ScriptedPickAndPlace(ScriptedPolicy):
 
 # --- the task ------------------------------------------------------------------------------------
 def check_distribution(
-    object_region: Any = None, goal_separation: Any = None, air_goal_probability: Any = None
+    object_region: Any = None,
+    goal_separation: Any = None,
+    air_goal_probability: Any = None,
+    object_yaw_range: Any = None,
 ) -> dict[str, Any]:
     """The reset distribution's arguments checked (None: the registered value); a GantryValueError says
     what was wrong and what is valid."""
@@ -267,6 +271,17 @@ def check_distribution(
         if isinstance(air_goal_probability, bool) or not (0.0 <= prob <= 1.0):
             raise GantryValueError(f"air_goal_probability must be a number in [0, 1]; got {air_goal_probability!r}")
         out["air_goal_probability"] = prob
+    if object_yaw_range is not None:
+        try:
+            yaws = tuple(float(v) for v in object_yaw_range)
+        except (TypeError, ValueError):
+            yaws = ()
+        if len(yaws) != 2 or not (-math.pi <= yaws[0] <= yaws[1] <= math.pi):
+            raise GantryValueError(
+                "object_yaw_range must be (low, high) [rad], -pi <= low <= high <= pi, the box's yaw drawn "
+                f"uniformly between them (yaw 0: lined up with the gripper at home); got {object_yaw_range!r}"
+            )
+        out["object_yaw_range"] = yaws
     return out
 
 
@@ -290,20 +305,31 @@ class PickAndPlace(Task):
         object_region: Any = None,
         goal_separation: Any = None,
         air_goal_probability: Any = None,
+        object_yaw_range: Any = None,
         **weights: float,
     ) -> None:
         super().__init__(reward_type, distance_threshold, version, **weights)
-        self.distribution = check_distribution(object_region, goal_separation, air_goal_probability)
+        self.distribution = self._checked(object_region, goal_separation, air_goal_probability, object_yaw_range)
         if self.version >= 1:  # v1: boxes lie at any yaw
             self.option_keys = ("goal", "object", "object_yaw")
 
     def set_reset_distribution(
-        self, object_region: Any = None, goal_separation: Any = None, air_goal_probability: Any = None
+        self,
+        object_region: Any = None,
+        goal_separation: Any = None,
+        air_goal_probability: Any = None,
+        object_yaw_range: Any = None,
     ) -> dict[str, Any]:
         """Draw the next resets' box and goal from this distribution (None: the registered value of that
         argument); checked first, a bad argument changes nothing. Returns the distribution now in force."""
-        self.distribution = check_distribution(object_region, goal_separation, air_goal_probability)
+        self.distribution = self._checked(object_region, goal_separation, air_goal_probability, object_yaw_range)
         return dict(self.distribution)
+
+    def _checked(self, *args: Any) -> dict[str, Any]:
+        dist = check_distribution(*args)
+        if self.version == 0 and dist["object_yaw_range"] != DEFAULT_DISTRIBUTION["object_yaw_range"]:
+            raise GantryValueError("object_yaw_range is for v1 and later: v0's boxes lie at yaw 0")
+        return dist
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:
         add_box(spec, stiff=self.version >= 1)
@@ -335,7 +361,7 @@ class PickAndPlace(Task):
             low, high = dist["object_region"]
             obj = np.array([*np_random.uniform(low, high), H])
         if self.version >= 1 and yaw is None:
-            yaw = float(np_random.uniform(-math.pi, math.pi))
+            yaw = float(np_random.uniform(*dist["object_yaw_range"]))
         if goal is None:
             xy = self._draw_goal_xy(np_random, obj[:2], *dist["goal_separation"])
             z = np_random.uniform(*AIR_HEIGHT) if np_random.uniform() < dist["air_goal_probability"] else H
