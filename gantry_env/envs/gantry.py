@@ -87,7 +87,8 @@ class GantryEnv(MujocoEnv):
     The ``home`` keyframe (gantry centred, arm bent, gripper down and open); goal (and box) drawn from
     ``self.np_random`` only, or given with ``reset(options={"goal": xyz, "object": xyz})`` (v1 also
     ``"object_yaw"``). Pick-and-place's distribution takes the arguments ``object_region``,
-    ``goal_separation`` and ``air_goal_probability`` (defaults: the registered distribution), and
+    ``goal_separation``, ``air_goal_probability`` and ``object_yaw_range`` (defaults: the registered
+    distribution), and
     :meth:`set_reset_distribution` changes it between episodes (a curriculum).
 
     ## Episode End
