@@ -11,6 +11,9 @@ full ``check_env`` on every id instead. ``gymnasium.make(id)`` is ``TimeLimit(Or
 
 from __future__ import annotations
 
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import gymnasium
@@ -87,6 +90,18 @@ def control_types_of(eid: str) -> tuple[str, ...]:
         raise GantryValueError(f"unknown env id {eid!r}; registered: {sorted(ENV_SPECS)}")
     kwargs = ENV_SPECS[eid][0]
     return task_class(kwargs["task"]).control_types_of(kwargs["version"])
+
+
+#: gymnasium's note on making an id while a newer version of it is registered ("... is out of date")
+OUT_OF_DATE = r".*is out of date\. You should consider upgrading to version"
+
+
+@contextmanager
+def older_versions() -> Iterator[None]:
+    """Make an older id on purpose: gymnasium's "out of date" DeprecationWarning is silenced inside."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=OUT_OF_DATE, category=DeprecationWarning)
+        yield
 
 
 #: every id, v0 first

@@ -14,6 +14,7 @@ import numpy as np
 import gantry_env  # noqa: F401  (registers the ids; headless GL backend before mujoco is imported)
 from gantry_env.fileio import atomic_path
 from gantry_env.policies import make_scripted_policy
+from gantry_env.registration import older_versions
 
 
 def _save_png(img: np.ndarray, path: Path) -> Path:
@@ -39,8 +40,14 @@ def closeup(
 
 
 def render_pictures(out: Path, width: int = 800, height: int = 600) -> list[Path]:
-    """The whole gantry (overview camera), a close-up of the gripper, and a mid-episode frame per task."""
+    """The whole gantry (overview camera), a close-up of the gripper, and a mid-episode frame per task
+    (the docs' pictures: v0's gripper, v1's box at a yaw)."""
     out.mkdir(parents=True, exist_ok=True)
+    with older_versions():
+        return _render(out, width, height)
+
+
+def _render(out: Path, width: int, height: int) -> list[Path]:
     paths = []
     env = gym.make("GantryPickAndPlace-v0", render_mode="rgb_array", width=width, height=height)
     obs, _ = env.reset(seed=3)
@@ -64,7 +71,7 @@ def render_pictures(out: Path, width: int = 800, height: int = 600) -> list[Path
 
 def v1_grasp(width: int, height: int, yaw: float = 0.6) -> np.ndarray:
     """v1: a box at ``yaw`` [rad] and the gripper turned to it, at the moment the pads close on it."""
-    env = gym.make("GantryPickAndPlace-v1")
+    env = gym.make("GantryPickAndPlace-v1", width=width, height=height)  # the close-up renders at this size
     obs, _ = env.reset(seed=5, options={"object": [0.3, -0.2, 0.0225], "object_yaw": yaw, "goal": [-0.4, 0.3, 0.1]})
     policy = make_scripted_policy(env)
     for _ in range(env.spec.max_episode_steps):
