@@ -18,7 +18,8 @@ and the difference of the means (dataset − fresh) with a Welch 95 % interval. 
 under ``--work`` (default ``runs/bc_dataset``, git-ignored); a run whose ``policy.json`` exists is not
 run again, so an interrupted benchmark continues where it stopped (a run it interrupted starts again).
 Prints a Markdown table under a line naming the machine and the command; writes
-``benchmarks/results/bc_dataset.json`` atomically with every command it ran.
+``--out`` (default ``outputs/benchmarks/bc_dataset.json``; the committed ``benchmarks/results/bc_dataset.json``
+when named) atomically with every command it ran.
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
+from benchmarks import default_out
 from benchmarks.machine import ROOT, command_line, machine_label, table_header
 from gantry_env.fileio import write_json_atomic
 
@@ -203,7 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", nargs="+", type=int, default=None, help="training seeds of every env id (default: SEEDS)")
     p.add_argument("--workers", type=int, default=2, help="runs at a time, one core each (default 2)")
     p.add_argument("--work", default=str(ROOT / "runs" / "bc_dataset"), help="folder of the runs and datasets")
-    p.add_argument("--out", default=str(RESULTS), help="result file (default: benchmarks/results/bc_dataset.json)")
+    p.add_argument("--out", default=str(default_out("bc_dataset")), help="result file (default: %(default)s)")
     p.add_argument("--teacher-opt", action="append", default=[], metavar="KEY=VALUE", help="as train.train's")
     p.add_argument("--eval-episodes", type=int, default=50, help="validation episodes (train.train's default)")
     p.add_argument("--test-episodes", type=int, default=200, help="held-out episodes (train.train's default)")

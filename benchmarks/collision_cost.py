@@ -20,7 +20,8 @@ the same work, timed where nothing else ran). Also reported, sampled after each 
 mean number of contacts and the share of control steps with a contact between two robot bodies or
 the robot and the frame (what v1 adds). The goal: v1's physics cost within 15 % of v0's in every
 condition. Prints a Markdown table under a line naming the machine and the command; writes
-``benchmarks/results/collision_cost.json`` atomically.
+``--out`` (default ``outputs/benchmarks/collision_cost.json``; the committed
+``benchmarks/results/collision_cost.json`` when named) atomically.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ import mujoco
 import numpy as np
 
 import gantry_env  # noqa: F401  (selects the headless GL backend before anything renders)
+from benchmarks import default_out
 from benchmarks.machine import command_line, machine_label, table_header
 from gantry_env.envs.robot import MAX_LEAD_STEPS, Q_REF_LOWER, Q_REF_UPPER
 from gantry_env.envs.tasks.pick_and_place import add_box
@@ -44,8 +46,6 @@ from gantry_env.fileio import write_json_atomic
 from gantry_env.model import constants as C
 from gantry_env.model.assets import assets_dir
 
-ROOT = Path(__file__).resolve().parent.parent
-RESULTS = ROOT / "benchmarks" / "results" / "collision_cost.json"
 MODULE = "benchmarks.collision_cost"
 COST_GOAL = 1.15  # v1 time per mj_step / v0's, at most
 SCENES = {"v0": C.SCENE_XML, "v1": C.SCENE_V1_XML}
@@ -198,7 +198,9 @@ def main(argv: list[str] | None = None, write: Callable[..., Path] = write_json_
     ap.add_argument("--episode", type=int, default=125, help="control steps between resets to home (5 s)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--quick", action="store_true", help="8,000 steps, 3 repeats")
-    ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument(
+        "--out", type=Path, default=default_out("collision_cost"), help="result file (default: %(default)s)"
+    )
     args = ap.parse_args(argv)
     if args.quick:
         args.steps, args.repeats = 8_000, 3

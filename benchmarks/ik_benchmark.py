@@ -7,7 +7,8 @@ target is reachable. Each is solved from home; a solve counts as a success only 
 ``converged`` *and* the errors recomputed here with the forward kinematics are within 1e-6 m and
 1e-6 rad with ``q`` inside the ranges. Times are wall-clock per call (``time.perf_counter``), one
 core: they are noisy, the numbers are what was measured. The printed table is headed by the machine
-and the command; results go to ``benchmarks/results/ik.json`` (written atomically).
+and the command; results go to ``--out`` (default
+``outputs/benchmarks/ik.json``; the committed ``benchmarks/results/ik.json`` when named), atomically.
 
 Rows:
 - ``gantry_ik`` pose / position: the 8-DOF solver (closed-form search + DLS polish + fallbacks).
@@ -29,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks import default_out
 from benchmarks.machine import table_header
 from gantry_env import kinematics as K
 from gantry_env.fileio import write_json_atomic as _write_json_atomic
@@ -39,7 +41,6 @@ from gantry_env.model import constants as C
 TOL = 1e-6  # [m] and [rad]
 TARGET_SUCCESS = 0.999
 TARGET_MEDIAN_MS = 0.5
-RESULTS = Path(__file__).resolve().parent / "results" / "ik.json"
 
 
 def _run(
@@ -95,7 +96,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="targets for the pure-Jacobian arm rows (default min(n, 2000))",
     )
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--out", type=Path, default=RESULTS, help=f"JSON result file (default {RESULTS})")
+    ap.add_argument("--out", type=Path, default=default_out("ik"), help="JSON result file (default: %(default)s)")
     args = ap.parse_args(argv)
     if args.n < 1:
         ap.error("--n must be >= 1")

@@ -14,7 +14,8 @@ Measures, per configuration:
 Each timing is repeated; the table gives the best and the median of the repeats (best-of is the
 least noisy estimate of the cost, the median shows the noise). Targets: batch
 at least 3x faster per configuration than the MuJoCo loop; a single call at most 20 us. Results go to
-``benchmarks/results/kinematics_speed.json`` (written atomically).
+``--out`` (default ``outputs/benchmarks/kinematics_speed.json``; the committed
+``benchmarks/results/kinematics_speed.json`` when named), atomically.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from benchmarks import default_out
 from benchmarks.machine import table_header
 from gantry_env.fileio import write_json_atomic
 from gantry_env.kinematics import forward as K
@@ -38,7 +40,6 @@ from gantry_env.model.constants import JOINTS, Q_LOWER, Q_UPPER, SCENE_XML, SITE
 
 TARGET_BATCH_SPEEDUP = 3.0  # batch per config at least this many times faster than the MuJoCo loop
 TARGET_SINGLE_US = 20.0  # one fk + jacobian call [us]
-DEFAULT_OUT = Path(__file__).resolve().parent / "results" / "kinematics_speed.json"
 
 
 def _time(fn: Callable[[], object], number: int, repeats: int) -> tuple[float, float]:
@@ -173,7 +174,9 @@ def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n", type=int, default=10000, help="configurations in the batch")
     ap.add_argument("--repeats", type=int, default=7, help="repeats of each timing (best and median)")
-    ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="JSON result file")
+    ap.add_argument(
+        "--out", type=Path, default=default_out("kinematics_speed"), help="JSON result file (default: %(default)s)"
+    )
     args = ap.parse_args(argv)
     if args.n < 1 or args.repeats < 1:
         ap.error("--n and --repeats must be >= 1")

@@ -22,7 +22,8 @@ Then ``gymnasium.make_vec(..., vectorization_mode="async")`` with 1 and 2 worker
 and, if ``.venv-fetch`` exists (``benchmarks/setup_fetch_venv.sh``), gymnasium-robotics'
 FetchPickAndPlace-v4 measured the same way by ``benchmarks/fetch_throughput.py`` in that venv, in the
 same run. Prints a Markdown table under a line naming the machine and the command; writes
-``benchmarks/results/throughput.json`` atomically.
+``--out`` (default ``outputs/benchmarks/throughput.json``; the committed ``benchmarks/results/throughput.json``
+when named) atomically.
 """
 
 from __future__ import annotations
@@ -44,13 +45,13 @@ import mujoco
 import numpy as np
 
 import gantry_env
+from benchmarks import default_out
 from benchmarks.machine import command_line, machine_label
 from benchmarks.replay import draw_actions, measure_replay
 from gantry_env.fileio import write_json_atomic
 from gantry_env.registration import control_types_of
 
 ROOT = Path(__file__).resolve().parent.parent
-RESULTS = ROOT / "benchmarks" / "results" / "throughput.json"
 FETCH_PYTHON = ROOT / ".venv-fetch" / "bin" / "python"
 FETCH_SCRIPT = ROOT / "benchmarks" / "fetch_throughput.py"
 OVERHEAD_GOAL = 0.15  # for ee control
@@ -188,6 +189,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--vec-steps", type=int, default=1500)
     p.add_argument("--no-fetch", action="store_true")
     p.add_argument("--quick", action="store_true", help="1000 steps, 2 repeats, 500 vec steps")
+    p.add_argument(
+        "--out", type=Path, default=default_out("throughput"), help="JSON result file (default: %(default)s)"
+    )
     p.add_argument("--no-write", action="store_true", help="do not write the JSON file")
     p.add_argument("--profile", metavar="ENV_ID", help="cProfile one env instead (with --control-type)")
     p.add_argument("--control-type", default="ee")
@@ -256,8 +260,7 @@ def main(argv: list[str] | None = None) -> int:
     print()
     print(markdown(result))
     if not args.no_write:
-        write_json_atomic(RESULTS, result)
-        print(f"\nwrote {RESULTS.relative_to(ROOT)}")
+        print(f"\nwrote {write_json_atomic(args.out, result)}")
     return 0
 
 

@@ -13,7 +13,8 @@
 - beside them, in the same run: the single env (``gymnasium.make``, ``benchmarks.throughput``'s
   method) and, if its venv exists, gymnasium-robotics' FetchPickAndPlace-v4.
 
-Results: ``benchmarks/results/vector_throughput.json`` (and the Markdown table printed).
+Results: ``--out`` (default ``outputs/benchmarks/vector_throughput.json``; the committed
+``benchmarks/results/vector_throughput.json`` when named) and the Markdown table printed.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import os
 import platform
 import time
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 from typing import Any
 
 import gymnasium
@@ -31,9 +33,10 @@ import mujoco
 import numpy as np
 
 import gantry_env  # noqa: F401
+from benchmarks import default_out
 from benchmarks.machine import command_line, machine_label, table_header
 from benchmarks.replay import STATE_KIND, draw_actions
-from benchmarks.throughput import RESULTS, measure_env, measure_fetch
+from benchmarks.throughput import measure_env, measure_fetch
 from gantry_env.envs.vector import GantryVectorEnv
 from gantry_env.fileio import write_json_atomic
 
@@ -168,7 +171,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-fetch", action="store_true")
-    p.add_argument("--no-write", action="store_true")
+    p.add_argument(
+        "--out", type=Path, default=default_out("vector_throughput"), help="JSON result file (default: %(default)s)"
+    )
+    p.add_argument("--no-write", action="store_true", help="do not write the JSON file")
     args = p.parse_args(argv)
     rows, single = [], {}
     for env_id in args.ids:
@@ -208,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
     print()
     print(markdown(result))
     if not args.no_write:
-        write_json_atomic(RESULTS.parent / "vector_throughput.json", result)
+        print(f"\nwrote {write_json_atomic(args.out, result)}")
     return 0
 
 

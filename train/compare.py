@@ -1,14 +1,17 @@
 """Compare the scripted controller and every trained policy on the same held-out seeds.
 
     python -m train.compare                      # runs/*/policy.zip, 200 episodes, seeds 10000..10199
-    python -m train.compare --episodes 50 --out runs/compare
+    python -m train.compare --episodes 50 --out outputs/compare50
 
 For each env id that has trained policies (``runs/NAME/policy.zip`` + ``policy.json``), the scripted
 Jacobian-IK controller and each policy run through ``gantry_env.evaluation.evaluate_policy`` on
 seeds ``--seed .. --seed + episodes - 1`` (never used in training: training uses the env's own
 seeding, validation 20000..). Writes ``comparison.md`` (table), ``comparison.json``, ``success.png``
 (bar chart with 95% intervals) and ``curves.png`` (learning curves from each run's curve.json:
-success vs env steps, teacher steps included) under ``--out``; and ``benchmarks/results/training.json``.
+success vs env steps, teacher steps included) under ``--out`` (default ``outputs/compare``, git-ignored),
+and the results file ``--results`` (default ``training.json`` there). The committed comparisons
+(``runs/compare*/``, ``benchmarks/results/training*.json``) are rewritten only when named: the docs
+list each one's command (``make docs``).
 
 Several training seeds of one configuration: runs named ``NAME_s0``, ``NAME_s1``, ... (the suffix
 ``_s<seed>``) form one row ``NAME``: each seed's policy is evaluated on the same held-out seeds, the
@@ -33,7 +36,6 @@ from gantry_env.evaluation import evaluate_policy
 from gantry_env.fileio import savefig_atomic, write_atomic, write_json_atomic
 from train.sb3io import load_sb3_model, software_versions
 
-ROOT = Path(__file__).resolve().parents[1]
 SEED_SUFFIX = re.compile(r"^(?P<name>.+)_s(?P<seed>\d+)$")  # runs NAME_s0, NAME_s1, ...: one row NAME
 #: Student's t quantile 0.975 for 1..30 degrees of freedom (a 95 % interval across seeds)
 T975 = (
@@ -276,8 +278,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=200)
     p.add_argument("--seed", type=int, default=10_000, help="first held-out seed")
     p.add_argument("--num-envs", type=int, default=1, help="worlds of the vector env per evaluation (same results)")
-    p.add_argument("--out", default="runs/compare")
-    p.add_argument("--results", default=str(ROOT / "benchmarks" / "results" / "training.json"))
+    p.add_argument("--out", default="outputs/compare", help="output folder (default: outputs/compare)")
+    p.add_argument("--results", default=None, help="results JSON (default: training.json in --out)")
     return p
 
 
@@ -336,7 +338,7 @@ def main(argv: list[str] | None = None) -> int:
         "versions": software_versions(),
         "rows": rows,
     }
-    write_json_atomic(args.results, results)
+    write_json_atomic(args.results or out / "training.json", results)
     print(md)
     return 0
 

@@ -53,7 +53,7 @@ from gantry_env.model.constants import (
 FIGURE10_PNG = "figure10_arm_workspace.png"
 GANTRY_PNG = "gantry_workspace.png"
 NUMBERS_JSON = "workspace.json"
-DEFAULT_OUT = Path(__file__).resolve().parents[2] / "docs" / "figures"
+DEFAULT_OUT = Path("outputs") / "workspace"  # the docs' figures: --out docs/figures
 
 
 def gripper_down_arm_q(q1: Any, q2: Any, q3: Any, q6: Any = 0.0, wrist: int = 1) -> np.ndarray:
@@ -324,7 +324,7 @@ def write_all(out: Path) -> list[Path]:
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description="Workspace figures and numbers of the gantry robot.")
-    ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output directory (default {DEFAULT_OUT})")
+    ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory (default: %(default)s)")
     args = ap.parse_args(argv)
     for p in write_all(args.out):
         print(p)
