@@ -1,9 +1,9 @@
 """Evaluate a policy (scripted or a Stable-Baselines3 zip) on a gantry env; JSON + Markdown results.
 
     python -m train.evaluate --env GantryPickAndPlace-v0 --policy scripted --episodes 100 --seed 0 \\
-        --out results/scripted_pnp.json
-    python -m train.evaluate --policy runs/reach_sac_her/policy.zip --episodes 100 --out eval.json \\
-        --video eval.mp4 [--camera overview]
+        --out outputs/eval/scripted_pnp.json
+    python -m train.evaluate --policy runs/reach_sac_her/policy.zip --episodes 100 --out outputs/eval/reach.json \\
+        --video outputs/eval/reach.mp4 [--camera overview]
 
 ``--policy PATH``: a Stable-Baselines3 zip, loaded with :func:`train.sb3io.load_sb3_model`; the
 algorithm is read from the zip (else ``--algo``, else the sidecar's ``algo``);
@@ -12,9 +12,10 @@ the env id, its ``env_kwargs`` and the control type from the sidecar ``PATH`` wi
 ``--control-type`` (default ee). Episode i starts from ``reset(seed=S + i)``. ``--video`` is seen
 from the model's ``follow`` camera (on the crab, looking at the gripper) unless ``--camera`` names
 another one (``overview``: the fixed view of the whole gantry).
-Writes ``--out`` (JSON) and the Markdown table beside it (``.md``), both atomically, and prints the
-table. Bad input (unknown env id, missing or corrupt model, spaces that do not match the env, an
-unknown camera): one line on stderr, exit code 1 (2 for bad command-line syntax), no output file.
+Writes ``--out`` (JSON; nothing without it, e.g. ``outputs/eval/NAME.json``: ``outputs/`` is git-ignored)
+and the Markdown table beside it (``.md``), both atomically, and prints the table. Bad input (unknown
+env id, missing or corrupt model, spaces that do not match the env, an unknown camera): one line on
+stderr, exit code 1 (2 for bad command-line syntax), no output file.
 ``--gate NAME=VALUE`` (``--policy scripted``): a gate of the scripted policy other than its default.
 Headless rendering: ``import gantry_env`` picks the GL backend (:mod:`gantry_env.rendering`).
 """
