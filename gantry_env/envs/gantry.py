@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import math
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import mujoco
@@ -13,6 +13,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 
+from gantry_env.envs.cameras import DEFAULT_IMAGE_SIZE, CameraObserver, check_cameras, image_spaces
 from gantry_env.envs.randomization import DomainRandomizer, check_randomize
 from gantry_env.envs.rendering import fit_to_frame
 from gantry_env.envs.robot import ACTION_SIZES, WORLD_BOUND, GantryRobot, check_version
@@ -100,7 +101,8 @@ class GantryEnv(MujocoEnv):
     ``task``, ``control_type`` (v0 "ee" | "joints"; v1 also "ee_pose"), ``reward_type`` ("sparse" |
     "dense"), ``version`` (set by the id), ``distance_threshold`` [m] (None: the task's default, 0.05;
     stack 0.03), one ``<term>_weight`` per dense term, a task's own arguments (stack: ``n_boxes``), ``render_mode``,
-    ``width``, ``height``, ``camera_name`` / ``camera_id``, ``default_camera_config``, ``frame_skip``
+    ``width``, ``height``, ``camera_name`` / ``camera_id``, ``default_camera_config``, ``obs_cameras``,
+    ``obs_image_size``, ``obs_depth`` (camera images in the observation: :mod:`gantry_env.envs.cameras`), ``frame_skip``
     (16 x 2.5 ms = 40 ms), ``max_geom``, ``visual_options``, ``randomize`` (domain randomisation: None,
     True or a dict of ranges; :mod:`gantry_env.envs.randomization`). N worlds in one process:
     ``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point", num_threads=T)``
@@ -136,6 +138,9 @@ class GantryEnv(MujocoEnv):
         visual_options: dict[int, bool] | None = None,
         version: int = 0,
         randomize: bool | Mapping[str, Any] | None = None,
+        obs_cameras: Sequence[str] = (),
+        obs_image_size: Sequence[int] = DEFAULT_IMAGE_SIZE,
+        obs_depth: bool = False,
         **task_kwargs: float,
     ) -> None:
         task_cls = task_class(task)
@@ -155,8 +160,15 @@ class GantryEnv(MujocoEnv):
         self.metadata = {"render_modes": RENDER_MODES, "render_fps": int(round(1.0 / (C.TIMESTEP * frame_skip)))}
         low, high = self.obs_layout.low, self.obs_layout.high
         goal = spaces.Box(-WORLD_BOUND, WORLD_BOUND, shape=(self.task.goal_size,), dtype=np.float64)
+        if isinstance(obs_cameras, str) or not isinstance(obs_cameras, Sequence):
+            raise GantryValueError(f"obs_cameras must be a sequence of camera names; got {obs_cameras!r}")
         observation_space = spaces.Dict(
-            observation=spaces.Box(low, high, dtype=np.float64), achieved_goal=goal, desired_goal=goal
+            {
+                "observation": spaces.Box(low, high, dtype=np.float64),
+                "achieved_goal": goal,
+                "desired_goal": goal,
+                **image_spaces(tuple(obs_cameras), (64, 64), bool(obs_depth)),  # sized below, once checked
+            }
         )
         MujocoEnv.__init__(
             self,
@@ -172,6 +184,12 @@ class GantryEnv(MujocoEnv):
             max_geom=max_geom,
             visual_options=visual_options,
         )
+        cams, image_size = check_cameras(self.model, obs_cameras, obs_image_size, obs_depth)
+        self.observation_space = spaces.Dict(
+            {**observation_space.spaces, **image_spaces(cams, image_size, obs_depth)}  # type: ignore[dict-item]
+        )
+        #: renders the camera observations (None: no obs_cameras)
+        self.camera_observer = CameraObserver(self.model, cams, image_size, obs_depth) if cams else None
         self.sim = GantrySim(self.model, self.data)
         self.robot = GantryRobot(self.sim, control_type, self.version)
         self.task.bind(self.sim)
@@ -362,4 +380,13 @@ class GantryEnv(MujocoEnv):
             noise = self.randomizer.noise(self.np_random)
             if noise is not None:
                 o += noise
-        return {"observation": o, "achieved_goal": achieved, "desired_goal": desired}, info
+        obs = {"observation": o, "achieved_goal": achieved, "desired_goal": desired}
+        if self.camera_observer is not None:
+            obs.update(self.camera_observer.observe(self.data))
+        return obs, info
+
+    def close(self) -> None:
+        if self.camera_observer is not None:
+            self.camera_observer.close()
+            self.camera_observer = None
+        super().close()

@@ -100,7 +100,7 @@ class GantryVectorEnv(VectorEnv):
         n = self.num_envs
         obs_space: spaces.Dict = first.observation_space  # type: ignore[assignment]
         self._keys = tuple(obs_space.spaces)  # observation, achieved_goal, desired_goal
-        self._obs = {k: np.zeros((n, *(obs_space[k].shape or ()))) for k in self._keys}
+        self._obs = {k: np.zeros((n, *(obs_space[k].shape or ())), dtype=obs_space[k].dtype) for k in self._keys}
         self._rewards = np.zeros(n)
         self._terminations = np.zeros(n, dtype=bool)
         self._truncations = np.zeros(n, dtype=bool)
