@@ -80,15 +80,13 @@ def releases(steps: list[Step], held: Any) -> list[tuple[int, Step]]:
 
 @pytest.fixture(scope="module")
 def stack_episodes() -> list[tuple[int, list[Step]]]:
-    """The scripted expert on GantryStackDense-v1 (2 boxes: seeds 0-3; 3 boxes: seed 0), to success."""
+    """The scripted expert on GantryStackDense-v1 (2 boxes: seeds 0-3; 3 boxes: seed 0), to its success."""
     out = []
     for n, seeds in ((2, range(4)), (3, range(1))):
         env = gym.make("GantryStackDense-v1", n_boxes=n)
         policy = make_scripted_policy(env)
         for seed in seeds:
-            steps = episode(env, seed, policy)
-            assert steps[-1].next_info["is_success"], f"{n} boxes, seed {seed}: no success"
-            out.append((n, steps))
+            out.append((n, episode(env, seed, policy)))  # (tests/test_stack.py checks they succeed)
         env.close()
     return out
 
@@ -235,13 +233,13 @@ def test_pick_and_place_resets(version: int) -> None:
     goal = np.array([g for _, g in resets])
     assert in_region(box[:, :2], *FLOOR) and np.all(box[:, 2] == H)
     assert in_region(goal[:, :2], *FLOOR)
-    separation = np.linalg.norm(goal[:, :2] - box[:, :2], axis=1)
-    assert separation.min() >= 0.5, f"box and goal {separation.min():.3f} m apart"
+    separation = float(np.linalg.norm(goal[:, :2] - box[:, :2], axis=1).min())
+    assert separation >= 0.5, f"box and goal {separation:.3f} m apart"
     air = goal[:, 2] > H
     assert np.all(goal[~air, 2] == H)
-    heights = goal[air, 2]
-    assert heights.min() > H + 0.04 and heights.max() <= 0.15, (heights.min(), heights.max())
-    assert heights.max() > 0.148  # the range is used to its top (P(max < 0.148) < 1e-5 for 400 uniform draws)
+    low, high = float(goal[air, 2].min()), float(goal[air, 2].max())
+    assert low > H + 0.04 and high <= 0.15, f"air goals {low:.4f} .. {high:.4f} m high"
+    assert high > 0.148  # the range is used to its top (P(max < 0.148) < 1e-5 for 400 uniform draws)
     assert_fraction("air goals", air, 0.5)
     yaws = [box_yaw(layout.get(o, "object_quat")) for o, _ in resets]
     if version == 0:
@@ -262,10 +260,10 @@ def test_stack_resets(n: int) -> None:
     boxes = np.array([[layout.get(o, f"{box_name(k)}_pos") for k in range(n)] for o, _ in resets])  # (R, n, 3)
     assert in_region(target[:, :2], *FLOOR) and np.all(target[:, 2] == 0.0)
     assert in_region(boxes[..., :2], *FLOOR) and np.all(boxes[..., 2] == H)
-    pair = np.linalg.norm(boxes[:, :, None, :2] - boxes[:, None, :, :2], axis=-1) + np.eye(n) * 1e9
-    assert pair.min() >= 0.16, f"boxes {pair.min():.3f} m apart"
-    to_target = np.linalg.norm(boxes[..., :2] - target[:, None, :2], axis=-1)
-    assert to_target.min() >= 0.4, f"a box {to_target.min():.3f} m from the target"
+    pair = float((np.linalg.norm(boxes[:, :, None, :2] - boxes[:, None, :, :2], axis=-1) + np.eye(n) * 1e9).min())
+    assert pair >= 0.16, f"boxes {pair:.3f} m apart"
+    to_target = float(np.linalg.norm(boxes[..., :2] - target[:, None, :2], axis=-1).min())
+    assert to_target >= 0.4, f"a box {to_target:.3f} m from the target"
     goal = np.array([g for _, g in resets]).reshape(-1, n, 3)
     np.testing.assert_allclose(goal[..., :2], np.broadcast_to(target[:, None, :2], goal[..., :2].shape))
     np.testing.assert_allclose(goal[..., 2], np.broadcast_to((2 * np.arange(n) + 1) * H, goal[..., 2].shape))
@@ -301,7 +299,8 @@ def test_rack_resets(mode: str) -> None:
     assert in_region(floor[:, :2], *FLOOR) and np.all(floor[:, 2] == H)
     depth = np.einsum("ij,ij->i", floor[:, :2] - rack[:, :2], approach)  # along the approach, face at -0.0425 m
     assert depth.max() <= -0.0425 - 0.15 + 1e-12, f"a floor point {depth.max() + 0.0425:.3f} m from the face"
-    assert np.linalg.norm(floor[:, :2] - slot[:, :2], axis=1).min() >= 0.3
+    to_slot = float(np.linalg.norm(floor[:, :2] - slot[:, :2], axis=1).min())
+    assert to_slot >= 0.3, f"a floor point {to_slot:.3f} m from the slot"
     box_yaws = np.array([box_yaw(layout.get(o, "object_quat")) for o, _ in resets])
     if mode == "Retrieve":
         np.testing.assert_allclose(in_slot, slot + [0.0, 0.0, 0.0005], atol=1e-12)  # resting on its shelf
