@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 
-.PHONY: venv demo docs test test-slow lint bench clean
+.PHONY: venv demo docs test test-slow mutate lint bench clean
 
 $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -29,6 +29,10 @@ test: venv
 
 test-slow: venv
 	$(PY) -m pytest -q -m slow -n $(TEST_WORKERS)
+
+# each mutation of tests/mutations.yaml alone in a copy of the tree; fails if one survives its tests
+mutate: venv
+	$(PY) -m tests.mutate
 
 lint: venv
 	$(PY) -m ruff check gantry_env train tests benchmarks
