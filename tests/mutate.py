@@ -96,11 +96,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("ids", nargs="*", help="mutation ids (default: all)")
     ap.add_argument("--list", action="store_true", help="print the ids and descriptions, run nothing")
     ap.add_argument("--show", action="store_true", help="print each mutated run's failure messages too")
+    ap.add_argument("--mutations", type=Path, default=MUTATIONS, help="the list (default: tests/mutations.yaml)")
     args = ap.parse_args(argv)
     try:
-        mutations = load()
+        mutations = load(args.mutations)
     except (OSError, ValueError, yaml.YAMLError) as exc:
-        print(f"tests/mutations.yaml: {exc}", file=sys.stderr)
+        print(f"{args.mutations}: {exc}", file=sys.stderr)
         return 2
     unknown = sorted(set(args.ids) - {m["id"] for m in mutations})
     if unknown:

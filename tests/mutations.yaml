@@ -5,7 +5,7 @@
 # the file); replacement; tests (pytest node ids or files, run with -x); description (one line, the
 # claim it breaks). A new claim in the docs gets a mutation here and a test that kills it.
 #
-# 1-10: issue 37's review (the ten that survived the default suite).
+# The first ten: issue 37's review (the ten that survived the default suite); then more of the same claims.
 
 - id: stack-carry-ungated
   file: gantry_env/envs/tasks/stack.py
@@ -120,3 +120,10 @@
   replacement: 'MIN_SEPARATION = 0.2  #'
   tests: [tests/test_claims.py::test_rack_resets]
   description: the rack's floor point 0.2 m from the slot instead of 0.3 m
+
+- id: reach-goal-height
+  file: gantry_env/envs/tasks/reach.py
+  original: 'GOAL_HIGH = np.array([0.9, 0.55, 0.20])'
+  replacement: 'GOAL_HIGH = np.array([0.9, 0.55, 0.30])'
+  tests: [tests/test_claims.py::test_reach_resets]
+  description: reach targets up to 0.30 m high instead of 0.20 m

@@ -222,6 +222,17 @@ def in_region(points: np.ndarray, low: Any, high: Any) -> bool:
 FLOOR = ((-0.85, -0.50), (0.85, 0.50))  # [m] the floor region boxes and floor points are drawn in (docs)
 
 
+def test_reach_resets() -> None:
+    """docs/environments.md: targets uniform in x [-0.9, 0.9], y [-0.55, 0.55], z [0.04, 0.20] m."""
+    low, high = np.array([-0.9, -0.55, 0.04]), np.array([0.9, 0.55, 0.20])
+    goal = np.array([g for _, g in seeded_resets("GantryReach-v1")])
+    assert in_region(goal, low, high)
+    for axis in range(3):  # each coordinate reaches both ends of its range, half of them below its middle
+        share = (goal[:, axis] - low[axis]) / (high[axis] - low[axis])
+        assert share.min() < 0.01 and share.max() > 0.99, f"axis {axis}: {share.min():.3f} .. {share.max():.3f}"
+        assert_fraction(f"axis {axis} below the middle", share < 0.5, 0.5)
+
+
 @pytest.mark.parametrize("version", [0, 1, 2])
 def test_pick_and_place_resets(version: int) -> None:
     """Box on the floor region, goal on it or in the air (half the goals: heights in (H + 0.04, 0.15] m),
