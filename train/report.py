@@ -475,6 +475,28 @@ def exploration_table(root: Path = ROOT) -> str:
     return table(header, rows, "lrrrrrr")
 
 
+def render_speed_table(root: Path = ROOT) -> str:
+    """``benchmarks/results/render_speed.json``: frame times of ``env.render()`` against the scene's full
+    settings, and the step cost of camera observations."""
+    d = _bench(root, "render_speed")
+    rows = [[f"{r['width']} × {r['height']}", f"`{r['camera']}`", f"{r['env_render_ms']:.1f}",
+             f"{r['env_settings']['shadowsize'] or 'none'} / {r['env_settings']['offsamples']}×",
+             f"{r['scene_settings_ms']:.1f}", f"{r['scene_settings_ms'] / r['env_render_ms']:.1f}×"]
+            for r in d["rows"]]  # fmt: skip
+    frames = table(["frame", "camera", "env.render() [ms]", "its shadow map / multisampling",
+                    "scene settings [ms]", "faster"], rows, "llrlrr")  # fmt: skip
+
+    def what(kw: dict[str, Any]) -> str:
+        if not kw:
+            return "no images"
+        cams = ", ".join(f"`{c}`" for c in kw["obs_cameras"])
+        return f"{cams} 84 × 84" + (" + depth" if kw.get("obs_depth") else "")
+
+    steps = table(["observation", "env.step() [ms]"],
+                  [[what(c["env_kwargs"]), f"{c['step_ms']:.2f}"] for c in d["camera_observations"]], "lr")  # fmt: skip
+    return f"{frames}\n{steps}"
+
+
 # ----------------------------------------------------------------------------------------------
 # tables: the robot
 # ----------------------------------------------------------------------------------------------
@@ -765,6 +787,7 @@ TABLES: dict[str, Callable[[Path], str]] = {
     "vector_throughput": vector_throughput_table,
     "collision_cost": collision_cost_table,
     "exploration": exploration_table,
+    "render_speed": render_speed_table,
     "servos": servos_table,
     "fk_checks": fk_checks_table,
     "workspace": workspace_table,
