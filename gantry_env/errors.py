@@ -7,6 +7,9 @@ for missing files), so ``except ValueError`` keeps working.
 
 from __future__ import annotations
 
+import difflib
+from collections.abc import Iterable, Sequence
+
 
 class GantryError(Exception):
     """Base class of every gantry-env error."""
@@ -22,3 +25,23 @@ class GantryAssetError(GantryError, FileNotFoundError):
 
 class GantryModelError(GantryError, RuntimeError):
     """The MuJoCo model lacks an element the library expects (a named joint, site, actuator)."""
+
+
+def did_you_mean(unknown: Iterable[object], valid: Iterable[object]) -> str:
+    """`` (did you mean 'control_type' for 'contrl_type'?)`` for the unknown names close to a valid one
+    (:func:`difflib.get_close_matches`), else ``""``."""
+    choices = [str(v) for v in valid]
+    hints = []
+    for name in unknown:
+        close = difflib.get_close_matches(str(name), choices, n=3, cutoff=0.6)
+        if close:
+            hints.append(f"{' or '.join(repr(c) for c in close)} for {str(name)!r}")
+    return f" (did you mean {'; '.join(hints)}?)" if hints else ""
+
+
+def unknown_names(what: str, unknown: Iterable[object], valid: Sequence[object], where: str = "") -> GantryValueError:
+    """The error for names that are not among ``valid``: ``unknown <what> [...]<where> (did you mean ...?);
+    valid: [...]`` (``valid: none`` for an empty ``valid``)."""
+    names = sorted(str(u) for u in unknown)
+    hint = did_you_mean(names, valid)
+    return GantryValueError(f"unknown {what} {names}{where}{hint}; valid: {list(valid) or 'none'}")

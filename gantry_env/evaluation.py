@@ -37,7 +37,7 @@ import gymnasium
 import numpy as np
 
 import gantry_env  # noqa: F401  (registers the ids)
-from gantry_env.errors import GantryValueError
+from gantry_env.errors import GantryValueError, did_you_mean
 from gantry_env.fileio import atomic_path, write_atomic
 from gantry_env.model.constants import CAMERA_FOLLOW
 from gantry_env.registration import ENV_IDS, ENV_SPECS, control_types_of
@@ -341,7 +341,7 @@ def write_video(path: str | os.PathLike[str], frames: Sequence[np.ndarray], fps:
 # --------------------------------------------------------------------------------------------------
 def check_env_id(env_id: str) -> None:
     if env_id not in ENV_IDS:
-        raise GantryValueError(f"unknown env id {env_id!r}; valid: {list(ENV_IDS)}")
+        raise GantryValueError(f"unknown env id {env_id!r}{did_you_mean([env_id], ENV_IDS)}; valid: {list(ENV_IDS)}")
 
 
 def check_control_type(control_type: str, env_id: str) -> None:

@@ -24,7 +24,7 @@ from gantry_env.envs.tasks.pick_and_place import PickAndPlace
 from gantry_env.envs.tasks.rack import RackRetrieve, RackStore
 from gantry_env.envs.tasks.reach import Reach
 from gantry_env.envs.tasks.stack import Stack
-from gantry_env.errors import GantryValueError
+from gantry_env.errors import GantryValueError, did_you_mean
 
 ENTRY_POINT = "gantry_env.envs.gantry:GantryEnv"
 VECTOR_ENTRY_POINT = "gantry_env.envs.vector:GantryVectorEnv"
@@ -87,7 +87,8 @@ def register_envs() -> None:
 def control_types_of(eid: str) -> tuple[str, ...]:
     """The control types a registered id takes (those of its version its task can be solved with; default first)."""
     if eid not in ENV_SPECS:
-        raise GantryValueError(f"unknown env id {eid!r}; registered: {sorted(ENV_SPECS)}")
+        hint = did_you_mean([eid], ENV_SPECS)
+        raise GantryValueError(f"unknown env id {eid!r}{hint}; registered: {sorted(ENV_SPECS)}")
     kwargs = ENV_SPECS[eid][0]
     return task_class(kwargs["task"]).control_types_of(kwargs["version"])
 

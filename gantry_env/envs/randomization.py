@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gantry_env.envs.observation import ObsLayout
-from gantry_env.errors import GantryValueError
+from gantry_env.errors import GantryValueError, unknown_names
 from gantry_env.model import constants as C
 
 FloatArray = NDArray[np.float64]
@@ -91,7 +91,7 @@ def check_randomize(randomize: Any) -> dict[str, tuple[float, float]]:
         )
     unknown = sorted(set(randomize) - set(defaults))
     if unknown:
-        raise GantryValueError(f"unknown randomize range(s) {unknown}; valid: {list(RANGE_NAMES)}")
+        raise unknown_names("randomize range(s)", unknown, RANGE_NAMES)
     out = {}
     for r in RANGES:
         if r.name not in randomize:

@@ -35,7 +35,7 @@ from gantry_env.envs.robot import (
     gripper_yaw,
     tcp_rotation,
 )
-from gantry_env.errors import GantryValueError
+from gantry_env.errors import GantryValueError, unknown_names
 from gantry_env.kinematics.forward import fk_and_jacobian
 from gantry_env.kinematics.ik import Q_HOME, R_WORLD_TCP_DOWN, differential_ik_step
 from gantry_env.kinematics.so3 import log as so3_log
@@ -140,7 +140,7 @@ def check_gates(cls: type[ScriptedPolicy], gates: Mapping[str, Any]) -> dict[str
     an unknown name or a bad value raises GantryValueError naming the valid gates."""
     unknown = sorted(set(gates) - set(cls.gates))
     if unknown:
-        raise GantryValueError(f"unknown gate(s) {unknown} of {cls.__name__}; valid: {sorted(cls.gates) or 'none'}")
+        raise unknown_names("gate(s)", unknown, sorted(cls.gates), f" of {cls.__name__}")
     out = dict(cls.gates)
     for name, value in gates.items():
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:

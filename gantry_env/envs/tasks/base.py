@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from gantry_env.envs.observation import ObsLayout
 from gantry_env.envs.robot import check_control_type, check_version, control_types, robot_obs
 from gantry_env.envs.sim import GantrySim
-from gantry_env.errors import GantryValueError
+from gantry_env.errors import GantryValueError, unknown_names
 
 if TYPE_CHECKING:
     from gantry_env.policies.scripted import ScriptedPolicy
@@ -117,12 +117,9 @@ class Task(ABC):
         if threshold <= 0:
             raise GantryValueError(f"distance_threshold must be a positive number [m]; got {distance_threshold!r}")
         check_version(version)
-        valid = self.weight_arguments(version)
-        unknown = sorted(set(weights) - set(valid))
+        unknown = sorted(set(weights) - set(self.weight_arguments(version)))
         if unknown:
-            raise GantryValueError(
-                f"unknown argument(s) {unknown} for task {self.name!r}; valid weight arguments: {list(valid)}"
-            )
+            raise unknown_names("argument(s)", unknown, self.arguments(version), f" for task {self.name!r}")
         given = {k: _finite(v, k, "a finite number") for k, v in weights.items()}
         self.version = check_version(version)
         self.obs: ObsLayout = robot_obs(self.version) + self.obs_fields
@@ -144,6 +141,18 @@ class Task(ABC):
     def weight_arguments(cls, version: int = 0) -> tuple[str, ...]:
         """The env arguments that set the dense terms' weights at ``version``: ``<term>_weight`` for each term."""
         return tuple(f"{t}_weight" for t in cls.weights_of(version))
+
+    @classmethod
+    def arguments(cls, version: int = 0) -> tuple[str, ...]:
+        """Every keyword argument of an env of this task at ``version``: the env's own, the task's
+        (its ``__init__``'s, e.g. stack's ``n_boxes``) and the weights of its dense terms."""
+        import inspect
+
+        from gantry_env.envs.gantry import GantryEnv  # here, not at the top: the env module imports the tasks
+
+        named = [*inspect.signature(GantryEnv.__init__).parameters, *inspect.signature(cls.__init__).parameters]
+        own = [n for n in dict.fromkeys(named) if n not in ("self", "task_kwargs", "weights", "args", "kwargs")]
+        return (*own, *cls.weight_arguments(version))
 
     @property
     def staged(self) -> bool:

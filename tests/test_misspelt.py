@@ -1,0 +1,50 @@
+"""A misspelt name gets the close valid ones (difflib) beside the whole valid list, and changes nothing."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import pytest
+
+import gantry_env  # noqa: F401
+from gantry_env.errors import GantryValueError, did_you_mean, unknown_names
+from gantry_env.evaluation import check_env_id
+from gantry_env.policies import make_scripted_policy
+
+
+def test_did_you_mean() -> None:
+    assert (
+        did_you_mean(["contrl_type"], ["control_type", "reward_type"])
+        == " (did you mean 'control_type' for 'contrl_type'?)"
+    )
+    assert did_you_mean(["zzz"], ["control_type"]) == ""
+    e = unknown_names("option(s)", ["gaol"], ["goal", "object"])
+    assert str(e) == "unknown option(s) ['gaol'] (did you mean 'goal' for 'gaol'?); valid: ['goal', 'object']"
+
+
+@pytest.mark.parametrize(
+    ("env_id", "kwargs", "hint"),
+    [
+        ("GantryReach-v2", {"contrl_type": "ee"}, "'control_type' for 'contrl_type'"),
+        ("GantryReachDense-v2", {"distance_wieght": 1.0}, "'distance_weight'"),
+        ("GantryStack-v2", {"n_box": 2}, "'n_boxes' for 'n_box'"),
+        ("GantryPickAndPlace-v2", {"randomise": True}, "'randomize' for 'randomise'"),
+    ],
+)
+def test_a_misspelt_env_argument_names_the_right_one(env_id: str, kwargs: dict[str, object], hint: str) -> None:
+    with pytest.raises(GantryValueError) as e:
+        gym.make(env_id, **kwargs)
+    msg = str(e.value)
+    assert f"did you mean {hint}" in msg and "'control_type'" in msg and "'render_mode'" in msg, msg
+
+
+def test_misspelt_env_id_gate_and_randomize_range() -> None:
+    with pytest.raises(GantryValueError, match=r"did you mean 'GantryReach-v2'"):
+        check_env_id("GantryRaech-v2")
+    env = gym.make("GantryPickAndPlace-v2")
+    with pytest.raises(GantryValueError, match=r"did you mean 'xy_align' or 'yaw_align' for 'xy_alig'"):
+        make_scripted_policy(env, xy_alig=0.01)
+    env.close()
+    with pytest.raises(
+        GantryValueError, match=r"unknown randomize range\(s\) \['object_frction'\] \(did you mean 'object_friction'"
+    ):
+        gym.make("GantryPickAndPlace-v2", randomize={"object_frction": (0.5, 1.0)})
