@@ -20,7 +20,7 @@ from gantry_env.envs.robot import ACTION_SIZES, WORLD_BOUND, GantryRobot, check_
 from gantry_env.envs.scene import scene_spec
 from gantry_env.envs.sim import GantrySim
 from gantry_env.envs.tasks import Task, task_class
-from gantry_env.errors import GantryValueError
+from gantry_env.errors import GantryValueError, unknown_names
 from gantry_env.model import constants as C
 from gantry_env.model.assets import assets_dir
 
@@ -340,7 +340,7 @@ class GantryEnv(MujocoEnv):
         valid = self.task.option_keys
         unknown = sorted(set(options) - set(valid))
         if unknown:
-            raise GantryValueError(f"unknown reset option(s) {unknown}; valid: {list(valid)}")
+            raise unknown_names("reset option(s)", unknown, valid)
         self.task.check_options(options)
 
     # --- internals -----------------------------------------------------------------------------
