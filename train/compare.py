@@ -188,9 +188,13 @@ def bar_chart(rows: list[dict[str, Any]], path: Path) -> None:
         x = np.arange(len(rs))
         y = np.array([r["success_rate"] for r in rs])
         err = np.array([[r["success_rate"] - r["ci95"][0], r["ci95"][1] - r["success_rate"]] for r in rs]).T
-        ax.bar(x, y, yerr=err, capsize=4, color=["0.5"] + ["C0"] * (len(rs) - 1))
+        colors = ["0.5"] + ["C0"] * (len(rs) - 1)
+        ax.bar(x, y, yerr=err, capsize=4, color=colors)
+        ax.hlines(y, x - 0.4, x + 0.4, colors=colors, linewidth=2.5)  # a bar of 0.000 is a line, not nothing
+        for xi, yi, hi in zip(x, y, err[1], strict=True):
+            ax.text(xi, yi + hi + 0.015, f"{yi:.3f}", ha="center", va="bottom", fontsize=8)
         ax.set_xticks(x, [r["policy"] for r in rs], rotation=20, ha="right", fontsize=8)
-        ax.set_ylim(0, 1.05)
+        ax.set_ylim(-0.02, 1.1)
         ax.set_ylabel("success rate (held-out seeds)")
         ax.set_title(env_id)
     fig.tight_layout()
