@@ -45,6 +45,7 @@ import gantry_env  # registers the ids (and picks the headless GL backend before
 from gantry_env.envs.robot import ROBOT_VERSIONS, control_types
 from gantry_env.errors import GantryError
 from gantry_env.fileio import atomic_path, write_json_atomic
+from train.hyperparams import announce_rollout_budget, entry_for
 from train.sb3io import ALGORITHMS, load_sb3_model, software_versions
 from train.sb3io import algo_class as _sb3_class
 
@@ -101,9 +102,10 @@ def load_hyperparams(
         raise TrainError(f"no hyperparameter file {path}")
     with open(path) as f:
         table = yaml.safe_load(f) or {}
-    if env_id not in table:
+    key = entry_for(table, env_id)  # its own entry, else its family's default (train/hyperparams.py)
+    if key is None:
         raise TrainError(f"{path} has no entry for {env_id!r}; entries: {', '.join(table)}")
-    hp = dict(table[env_id])
+    hp = dict(table[key])
     for item in overrides or []:
         if "=" not in item:
             raise TrainError(f"--hp expects KEY=YAML_VALUE; got {item!r}")
@@ -662,6 +664,7 @@ class Run:
             if not self.curve:
                 self.log_eval(model, "init")
             self.state.pop("stopped_by", None)  # this session's budgets decide
+            announce_rollout_budget(model, remaining)  # PPO: whole rollouts (train/hyperparams.py)
             model.learn(
                 total_timesteps=remaining,
                 callback=make_callbacks(self),
