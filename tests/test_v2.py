@@ -105,7 +105,8 @@ def test_reset_distribution_arguments_are_followed() -> None:
 
 def test_object_yaw_range_is_followed_and_is_for_v1_on() -> None:
     env = gymnasium.make("GantryPickAndPlace-v2", object_yaw_range=(-0.2, 0.2))
-    yaws = [pnp.box_yaw(env.reset(seed=s)[0]["observation"][env.unwrapped.obs_layout["object_quat"]]) for s in range(200)]
+    quat = env.unwrapped.obs_layout["object_quat"]
+    yaws = [pnp.box_yaw(env.reset(seed=s)[0]["observation"][quat]) for s in range(200)]
     assert -0.2 - 1e-9 <= min(yaws) and max(yaws) <= 0.2 + 1e-9 and max(yaws) - min(yaws) > 0.35
     with pytest.raises(GantryValueError, match="v0's boxes lie at yaw 0"):
         gymnasium.make("GantryPickAndPlace-v0", object_yaw_range=(-0.2, 0.2))
