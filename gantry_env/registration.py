@@ -20,30 +20,26 @@ import gymnasium
 
 from gantry_env.envs.robot import ROBOT_VERSIONS, check_version
 from gantry_env.envs.tasks import REWARD_TYPES, Task, add_task, task_class
-from gantry_env.envs.tasks.pick_and_place import PickAndPlace
-from gantry_env.envs.tasks.rack import RackRetrieve, RackStore
-from gantry_env.envs.tasks.reach import Reach
-from gantry_env.envs.tasks.stack import Stack
 from gantry_env.errors import GantryValueError, did_you_mean
 
 ENTRY_POINT = "gantry_env.envs.gantry:GantryEnv"
 VECTOR_ENTRY_POINT = "gantry_env.envs.vector:GantryVectorEnv"
 
-#: (id stem, task, reward type, versions): adding a task is its file plus rows here. v0: the first
+#: (id stem, task ("module:Class"), reward type, versions): adding a task is its file plus rows here. v0: the first
 #: release; v1: collisions like the real machine, boxes at any yaw, gripper orientation control,
 #: unstable physics reported; v2: the two-state gripper and the staged dense rewards (see the env's
 #: version history).
-ENV_TABLE: tuple[tuple[str, type[Task], str, tuple[int, ...]], ...] = (
-    ("Reach", Reach, "sparse", (0, 1, 2)),
-    ("ReachDense", Reach, "dense", (0, 1, 2)),
-    ("PickAndPlace", PickAndPlace, "sparse", (0, 1, 2)),
-    ("PickAndPlaceDense", PickAndPlace, "dense", (0, 1, 2)),
-    ("Stack", Stack, "sparse", (1, 2)),
-    ("StackDense", Stack, "dense", (1, 2)),
-    ("RackRetrieve", RackRetrieve, "sparse", (1, 2)),
-    ("RackRetrieveDense", RackRetrieve, "dense", (1, 2)),
-    ("RackStore", RackStore, "sparse", (1, 2)),
-    ("RackStoreDense", RackStore, "dense", (1, 2)),
+ENV_TABLE: tuple[tuple[str, str, str, tuple[int, ...]], ...] = (
+    ("Reach", "gantry_env.envs.tasks.reach:Reach", "sparse", (0, 1, 2)),
+    ("ReachDense", "gantry_env.envs.tasks.reach:Reach", "dense", (0, 1, 2)),
+    ("PickAndPlace", "gantry_env.envs.tasks.pick_and_place:PickAndPlace", "sparse", (0, 1, 2)),
+    ("PickAndPlaceDense", "gantry_env.envs.tasks.pick_and_place:PickAndPlace", "dense", (0, 1, 2)),
+    ("Stack", "gantry_env.envs.tasks.stack:Stack", "sparse", (1, 2)),
+    ("StackDense", "gantry_env.envs.tasks.stack:Stack", "dense", (1, 2)),
+    ("RackRetrieve", "gantry_env.envs.tasks.rack:RackRetrieve", "sparse", (1, 2)),
+    ("RackRetrieveDense", "gantry_env.envs.tasks.rack:RackRetrieve", "dense", (1, 2)),
+    ("RackStore", "gantry_env.envs.tasks.rack:RackStore", "sparse", (1, 2)),
+    ("RackStoreDense", "gantry_env.envs.tasks.rack:RackStore", "dense", (1, 2)),
 )
 
 #: id -> (kwargs, max_episode_steps) of every id registered through :func:`register_task`
@@ -54,11 +50,13 @@ def env_id(stem: str, version: int = 0) -> str:
     return f"Gantry{stem}-v{version}"
 
 
-def register_task(stem: str, task: type[Task], reward_type: str, version: int = 0) -> str:
-    """Register ``Gantry<stem>-v<version>`` for ``task`` with ``reward_type`` (idempotent); returns the id."""
+def register_task(stem: str, task: type[Task] | str, reward_type: str, version: int = 0) -> str:
+    """Register ``Gantry<stem>-v<version>`` for ``task`` (a Task subclass or ``"module:Class"``) with
+    ``reward_type`` (idempotent); returns the id."""
     if reward_type not in REWARD_TYPES:
         raise GantryValueError(f"reward_type must be one of {REWARD_TYPES}; got {reward_type!r}")
     check_version(version)
+    task = task_class(task)
     add_task(task)
     eid = env_id(stem, version)
     kwargs: dict[str, Any] = {"task": task.name, "reward_type": reward_type, "version": version}

@@ -1,15 +1,24 @@
-"""Adding a task is one file plus one registration row: a tiny example task proves it.
+"""Adding a task is one file plus its registration rows, proved twice.
 
-The task below is the one ``docs/adding_a_task.md`` walks through: it puts a button on the floor (its
-own scene object, added with ``mujoco.MjSpec``), observes the button's position (its own observation
-field), rewards reaching a point just above it, and brings its scripted policy.
+1. ``docs/adding_a_task.md``'s own example, built from the page (its Python block, and its rows of
+   ``ENV_TABLE`` registered as written): registered with its limit, gymnasium's ``check_env`` clean,
+   its scene object and observation field, bad options refused, its scripted policy succeeding, and
+   the generic tests of ``tests/test_envs.py`` on its ids.
+2. ``gantry_env/envs/tasks/reach.py`` copied to a new task under a new name, plus its one row in
+   ``ENV_TABLE``, with no other edit, in a copy of the tree: the generic tests of the new ids pass there.
 """
 
 from __future__ import annotations
 
+import ast
+import re
+import shutil
+import subprocess
+import sys
+import types
 import warnings
-from collections.abc import Iterator, Mapping
-from typing import Any
+from collections.abc import Iterator
+from pathlib import Path
 
 import gymnasium
 import mujoco
@@ -18,142 +27,120 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import gantry_env
-from gantry_env.envs.observation import ObsField, ObsLayout
 from gantry_env.envs.robot import ROBOT_OBS
-from gantry_env.envs.tasks import TASKS, Task
-from gantry_env.envs.tasks.base import FloatArray, goal_distance
-from gantry_env.policies import ScriptedPolicy, make_scripted_policy
-from gantry_env.registration import ENV_SPECS, register_task
+from gantry_env.envs.tasks import TASKS
+from gantry_env.policies import make_scripted_policy
+from gantry_env.registration import ENV_SPECS, control_types_of, register_task
+from tests import test_envs as generic
 
-BUTTON_LOW = np.array([-0.8, -0.5])  # [m] floor region of the button (x, y)
-BUTTON_HIGH = np.array([0.8, 0.5])
-BUTTON_HEIGHT = 0.01  # [m] half height of the button
-PRESS_HEIGHT = 0.06  # [m] the goal: the tcp this far above the floor over the button
-
-PRESS_FIELDS = ObsLayout([ObsField("button_pos", 3, -5.0, 5.0, "m", "button position")])
+ROOT = Path(__file__).resolve().parents[1]
+GUIDE = ROOT / "docs" / "adding_a_task.md"
+DOC_MODULE = "gantry_env.envs.tasks.press_button"  # where the guide puts the file
 
 
-class ScriptedPress(ScriptedPolicy):
-    obs = ROBOT_OBS + PRESS_FIELDS  # the env hands the policy its own layout; this is v0's
-
-    def plan(self, obs: dict[str, FloatArray]) -> tuple[FloatArray, float]:
-        b = self.obs.get(obs["observation"], "button_pos")
-        return np.array([b[0], b[1], PRESS_HEIGHT]), 1.0
+def guide_blocks() -> list[str]:
+    """The Python blocks of the guide, in order."""
+    return re.findall(r"```python\n(.*?)```", GUIDE.read_text(), re.S)
 
 
-class PressButton(Task):
-    name = "example_press_button"
-    max_episode_steps = 80
-    obs_fields = PRESS_FIELDS  # the whole vector, self.obs, is the robot's fields then these
-    reward_weights = {"distance": 1.0}
-    option_keys = ("button",)
-    scripted_policy = ScriptedPress
-
-    def build_scene(self, spec: mujoco.MjSpec) -> None:
-        body = spec.worldbody.add_body(name="button", pos=[0.0, 0.0, BUTTON_HEIGHT])
-        body.add_geom(
-            name="button",
-            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            size=[0.03, BUTTON_HEIGHT, 0.0],
-            rgba=[0.9, 0.7, 0.1, 1.0],
-            contype=0,
-            conaffinity=0,
-        )
-        body.add_site(name="button_top", pos=[0.0, 0.0, BUTTON_HEIGHT])
-
-    def bind(self, sim: Any) -> None:
-        super().bind(sim)
-        self.body_id = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_BODY, "button")
-
-    def check_options(self, options: Mapping[str, Any]) -> None:
-        self._button(options)
-
-    def _button(self, options: Mapping[str, Any] | None) -> FloatArray | None:
-        low, high = np.array([*BUTTON_LOW, BUTTON_HEIGHT]), np.array([*BUTTON_HIGH, BUTTON_HEIGHT])
-        return self._option_vector(options, "button", low, high)
-
-    def reset(self, np_random: np.random.Generator, options: Mapping[str, Any] | None) -> None:
-        b = self._button(options)
-        if b is None:
-            b = np.array([*np_random.uniform(BUTTON_LOW, BUTTON_HIGH), BUTTON_HEIGHT])
-        self.sim.model.body_pos[self.body_id] = b
-        self.goal = np.array([b[0], b[1], PRESS_HEIGHT])
-        self.sim.set_target_marker(self.goal)
-
-    def observe(self, obs: FloatArray, p_tcp: FloatArray) -> None:
-        obs[self.obs["button_pos"]] = self.sim.model.body_pos[self.body_id]
-
-    def achieved_goal(self, p_tcp: FloatArray) -> FloatArray:
-        return p_tcp.copy()
-
-    def step_info(self, obs: FloatArray, achieved: FloatArray) -> dict[str, Any]:
-        return {}
-
-    def compute_terms(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Any) -> dict[str, FloatArray]:
-        return {"distance": -self.weights["distance"] * goal_distance(achieved_goal, desired_goal)}
+def guide_rows() -> list[tuple[str, str, str, tuple[int, ...]]]:
+    """The ``ENV_TABLE`` rows the guide shows (its last Python block, ``...`` for the existing rows)."""
+    tree = ast.parse(guide_blocks()[-1])
+    rows = tree.body[0].value.elts[1:]  # type: ignore[attr-defined]
+    return [ast.literal_eval(r) for r in rows]
 
 
 @pytest.fixture(scope="module")
-def press_ids() -> Iterator[tuple[str, str]]:
-    ids = (
-        register_task("ExamplePressButton", PressButton, "sparse"),
-        register_task("ExamplePressButtonDense", PressButton, "dense"),
-    )
-    yield ids
+def guide() -> Iterator[tuple[types.ModuleType, list[str]]]:
+    """The guide's task file as the module it names, and the ids of its rows, registered."""
+    module = types.ModuleType(DOC_MODULE)
+    sys.modules[DOC_MODULE] = module
+    exec(compile(guide_blocks()[0], str(GUIDE), "exec"), module.__dict__)
+    ids = [register_task(stem, task, reward, v) for stem, task, reward, versions in guide_rows() for v in versions]
+    yield module, ids
     for i in ids:
         gymnasium.registry.pop(i, None)
         ENV_SPECS.pop(i, None)
-    TASKS.pop(PressButton.name, None)
+    TASKS.pop(module.PressButton.name, None)
+    sys.modules.pop(DOC_MODULE, None)
 
 
-def test_registered_with_the_tasks_limit(press_ids: tuple[str, str]) -> None:
-    sparse, dense = press_ids
-    assert sparse == "GantryExamplePressButton-v0" and dense == "GantryExamplePressButtonDense-v0"
-    assert gymnasium.spec(sparse).max_episode_steps == PressButton.max_episode_steps
-    assert gymnasium.spec(dense).kwargs == {"task": PressButton.name, "reward_type": "dense", "version": 0}
+def test_the_guides_rows_register_its_ids(guide: tuple[types.ModuleType, list[str]]) -> None:
+    module, ids = guide
+    assert ids == [f"GantryPressButton{d}-v{v}" for d in ("", "Dense") for v in (0, 1, 2)]
+    for eid in ids:
+        assert gymnasium.spec(eid).max_episode_steps == module.PressButton.max_episode_steps == 80
+    assert gymnasium.spec(ids[3]).kwargs == {"task": "press_button", "reward_type": "dense", "version": 0}
 
 
-@pytest.mark.parametrize("control_type", ["ee", "joints"])
-def test_check_env_clean(press_ids: tuple[str, str], control_type: str) -> None:
-    for env_id in press_ids:
-        env = gymnasium.make(env_id, control_type=control_type)
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            check_env(env.unwrapped, skip_render_check=True)
-        env.close()
+def test_check_env_clean(guide: tuple[types.ModuleType, list[str]]) -> None:
+    for env_id in guide[1]:
+        for control_type in control_types_of(env_id):
+            env = gymnasium.make(env_id, control_type=control_type)
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                check_env(env.unwrapped, skip_render_check=True)
+            env.close()
 
 
-def test_scene_object_and_observation_field(press_ids: tuple[str, str]) -> None:
-    env = gymnasium.make(press_ids[0])
-    obs, _ = env.reset(options={"button": [0.3, -0.2, BUTTON_HEIGHT]})
+def test_scene_object_and_observation_field(guide: tuple[types.ModuleType, list[str]]) -> None:
+    module, ids = guide
+    env = gymnasium.make(ids[0])
+    obs, _ = env.reset(options={"button": [0.3, -0.2, 0.01]})
     u = env.unwrapped
     assert mujoco.mj_name2id(u.model, mujoco.mjtObj.mjOBJ_GEOM, "button") >= 0  # the task's own object
     assert obs["observation"].shape == (ROBOT_OBS.size + 3,)
-    np.testing.assert_array_equal(u.obs_layout.get(obs["observation"], "button_pos"), [0.3, -0.2, BUTTON_HEIGHT])
-    np.testing.assert_array_equal(obs["desired_goal"], [0.3, -0.2, PRESS_HEIGHT])
+    np.testing.assert_array_equal(u.obs_layout.get(obs["observation"], "button_pos"), [0.3, -0.2, 0.01])
+    np.testing.assert_array_equal(obs["desired_goal"], [0.3, -0.2, module.PRESS_HEIGHT])
     with pytest.raises(ValueError, match="button"):
-        env.reset(options={"button": [3.0, 0.0, BUTTON_HEIGHT]})
+        env.reset(options={"button": [3.0, 0.0, 0.01]})
     with pytest.raises(ValueError, match="distance_weight"):
-        gymnasium.make(press_ids[1], reach_weight=2.0)
+        gymnasium.make(ids[3], reach_weight=2.0)
 
 
-@pytest.mark.parametrize("control_type", ["ee", "joints"])
-def test_scripted_policy_presses_the_button(press_ids: tuple[str, str], control_type: str) -> None:
-    env = gymnasium.make(press_ids[0], control_type=control_type)
-    policy = make_scripted_policy(env)
-    assert isinstance(policy, ScriptedPress)
-    for seed in range(3):
-        obs, info = env.reset(seed=seed)
-        truncated = False
-        while not truncated:
-            obs, reward, _, truncated, info = env.step(policy(obs))
-        assert info["is_success"] == 1.0 and reward == 0.0, (seed, info["distance"])
+def test_scripted_policy_presses_the_button(guide: tuple[types.ModuleType, list[str]]) -> None:
+    module, ids = guide
+    for env_id in (ids[0], ids[2]):  # v0 and v2
+        for control_type in control_types_of(env_id):
+            env = gymnasium.make(env_id, control_type=control_type)
+            policy = make_scripted_policy(env)
+            assert isinstance(policy, module.ScriptedPress)
+            for seed in range(2):
+                obs, info = env.reset(seed=seed)
+                truncated = False
+                while not truncated:
+                    obs, reward, _, truncated, info = env.step(policy(obs))
+                assert info["is_success"] == 1.0 and reward == 0.0, (env_id, control_type, seed, info["distance"])
 
 
-def test_a_task_may_name_its_control_types() -> None:
+#: the generic tests of tests/test_envs.py that take (env_id, control_type), and those that take env_id
+GENERIC_CASES = (
+    "test_spaces",
+    "test_reset_options_set_exactly",
+    "test_compute_reward_batched_equals_per_sample",
+    "test_non_finite_and_misshapen_actions_raise_and_leave_state",
+)
+GENERIC_IDS = ("test_reset_invalid_options_raise_and_leave_state", "test_render_rgb_array")
+
+
+def test_the_generic_tests_on_the_guides_ids(guide: tuple[types.ModuleType, list[str]]) -> None:
+    for env_id in guide[1]:
+        for control_type in control_types_of(env_id):
+            for name in GENERIC_CASES:
+                getattr(generic, name)(env_id, control_type)
+        for name in GENERIC_IDS:
+            getattr(generic, name)(env_id)
+        if env_id in ("GantryPressButton-v0", "GantryPressButton-v2"):
+            generic.test_sparse_reward_and_success(env_id)
+            generic.test_success_threshold_boundary(env_id, 0.02)
+        if "Dense" in env_id:
+            generic.test_dense_reward_is_sum_of_terms(env_id, control_types_of(env_id)[0])
+
+
+def test_a_task_may_name_its_control_types(guide: tuple[types.ModuleType, list[str]]) -> None:
     """A task that names a subset of the control types: its ids default to the first, others are refused."""
 
-    class PressWithJoints(PressButton):
+    class PressWithJoints(guide[0].PressButton):  # type: ignore[name-defined,misc]
         name = "example_press_button_joints"
         control_types = ("joints",)
 
@@ -169,3 +156,54 @@ def test_a_task_may_name_its_control_types() -> None:
         gymnasium.registry.pop(eid, None)
         ENV_SPECS.pop(eid, None)
         TASKS.pop(PressWithJoints.name, None)
+
+
+# --------------------------------------------------------------------------------------------------
+# reach.py copied under a new name: one file and one row, nothing else
+# --------------------------------------------------------------------------------------------------
+COPIED = ("gantry_env", "assets", "tests", "train", "pyproject.toml")
+NEW_ROWS = (
+    '    ("ReachCopy", "gantry_env.envs.tasks.reach_copy:ReachCopy", "sparse", (0, 1, 2)),\n'
+    '    ("ReachCopyDense", "gantry_env.envs.tasks.reach_copy:ReachCopy", "dense", (0, 1, 2)),\n'
+)
+
+
+def copy_reach(tree: Path) -> None:
+    """In ``tree`` (a copy of the repository): ``tasks/reach_copy.py`` from ``reach.py`` under new names,
+    and its rows at the end of ``ENV_TABLE``."""
+    tasks = tree / "gantry_env" / "envs" / "tasks"
+    text = (tasks / "reach.py").read_text()
+    text = re.sub(r"\b(Scripted)?Reach\b", lambda m: f"{m.group(0)}Copy", text)
+    text = text.replace('name = "reach"', 'name = "reach_copy"', 1)
+    assert "class ReachCopy(Task)" in text and 'name = "reach_copy"' in text
+    (tasks / "reach_copy.py").write_text(text)
+    reg = tree / "gantry_env" / "registration.py"
+    source = reg.read_text()
+    head, table = source.split("ENV_TABLE: ", 1)
+    end = table.index("\n)\n") + 1
+    reg.write_text(head + "ENV_TABLE: " + table[:end] + NEW_ROWS + table[end:])
+
+
+def test_a_copy_of_reach_is_one_file_and_one_row(tmp_path: Path) -> None:
+    tree = tmp_path / "tree"
+    for name in COPIED:
+        src = ROOT / name
+        if src.is_dir():
+            shutil.copytree(src, tree / name, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        else:
+            shutil.copy2(src, tree / name)
+    copy_reach(tree)
+    new_ids = [f"GantryReachCopy{d}-v{v}" for v in (0, 1, 2) for d in ("", "Dense")]
+    check = "import gantry_env; print(sorted(i for i in gantry_env.ENV_IDS if 'Copy' in i))"
+    env = {"PYTHONPATH": str(tree), "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", check], cwd=tree, env=env, capture_output=True, text=True)
+    assert out.returncode == 0 and ast.literal_eval(out.stdout.strip()) == sorted(new_ids), out.stderr
+    # the generic tests of the new ids, and their hyperparameters (reach's, the family default)
+    argv = ["-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", "tests/test_envs.py",
+            "tests/test_train.py::test_every_id_has_hyperparameters", "-k", "ReachCopy or every_id"]  # fmt: skip
+    run = subprocess.run([sys.executable, *argv], cwd=tree, env=env, capture_output=True, text=True, timeout=900)
+    tail = run.stdout[-3000:] + run.stderr[-2000:]
+    assert run.returncode == 0, tail
+    passed = int(re.search(r"(\d+) passed", run.stdout).group(1))  # type: ignore[union-attr]
+    assert passed >= 100, tail  # every generic test of the 6 ids, each control type
+    assert "failed" not in run.stdout.splitlines()[-1]

@@ -21,16 +21,13 @@ import pytest
 
 import gantry_env
 from gantry_env.envs import GantryEnv
-from gantry_env.envs.tasks import pick_and_place, rack, reach, stack
+from gantry_env.envs.tasks import Task, pick_and_place, rack, stack, task_class
 from gantry_env.errors import GantryValueError
 from gantry_env.model import constants as C
 from gantry_env.policies import make_scripted_policy
 from gantry_env.registration import control_types_of
 
 CASES = [(env_id, ct) for env_id in gantry_env.ENV_IDS for ct in control_types_of(env_id)]
-#: steps of the scripted rollouts per task: long enough for grasps and successes
-ROLLOUT_STEPS = {"pick_and_place": 120, "stack": 300, "rack_retrieve": 260, "rack_store": 260}
-RACK_OPTIONS = {"rack_pos": np.array([0.5, 0.0, 0.0]), "rack_yaw": 0.0, "slot": (0, 1)}  # valid for both modes
 CASE_IDS = [f"{env_id}-{ct}" for env_id, ct in CASES]
 SPARSE_IDS = [i for i in gantry_env.ENV_IDS if gantry_env.registration.ENV_SPECS[i][0]["reward_type"] == "sparse"]
 DENSE_IDS = [i for i in gantry_env.ENV_IDS if gantry_env.registration.ENV_SPECS[i][0]["reward_type"] == "dense"]
@@ -38,6 +35,11 @@ DENSE_IDS = [i for i in gantry_env.ENV_IDS if gantry_env.registration.ENV_SPECS[
 
 def task_of(env_id: str) -> str:
     return gantry_env.registration.ENV_SPECS[env_id][0]["task"]
+
+
+def task_cls(env_id: str) -> type[Task]:
+    """The task class of an id: what a generic test needs of a task, the task declares (its examples)."""
+    return task_class(task_of(env_id))
 
 
 def make(env_id: str, control_type: str, **kwargs: Any) -> gymnasium.Env:
@@ -157,8 +159,7 @@ def test_spaces(env_id: str, control_type: str) -> None:
     for a in random_actions(env.action_space, 20, seed=1):
         obs, *_ = env.step(a)
         assert obs in env.observation_space
-    limits = {"reach": 100, "pick_and_place": 200, "stack": 600, "rack_retrieve": 400, "rack_store": 400}
-    assert env.spec.max_episode_steps == limits[task_of(env_id)]
+    assert env.spec.max_episode_steps == task_cls(env_id).max_episode_steps
 
 
 # --------------------------------------------------------------------------------------------------
@@ -207,63 +208,15 @@ def test_reset_does_not_depend_on_history(env_id: str, control_type: str) -> Non
 # --------------------------------------------------------------------------------------------------
 # Reset options
 # --------------------------------------------------------------------------------------------------
-def _valid_options(task: str) -> dict[str, Any]:
-    if task == "reach":
-        return {"goal": np.array([0.31, -0.27, 0.13])}
-    if task == "rack_retrieve":  # the box in the slot (level 0, bay 1), brought to a floor goal
-        return {**RACK_OPTIONS, "goal": np.array([-0.4, 0.2, C.OBJECT_HALF_SIZE])}
-    if task == "rack_store":  # the box on the floor, put into the slot
-        return {**RACK_OPTIONS, "object": np.array([-0.4, 0.2, C.OBJECT_HALF_SIZE]), "object_yaw": 0.4}
-    if task == "stack":  # 2 boxes (the default n_boxes)
-        return {
-            "objects": np.array([[0.5, -0.3, C.OBJECT_HALF_SIZE], [0.3, 0.3, C.OBJECT_HALF_SIZE]]),
-            "object_yaws": np.array([0.3, -1.0]),
-            "target": np.array([-0.4, 0.2, 0.0]),
-        }
-    return {"goal": np.array([-0.4, 0.2, 0.11]), "object": np.array([0.5, -0.3, C.OBJECT_HALF_SIZE])}
-
-
-def _goal_of(task: str, opts: dict[str, Any]) -> np.ndarray:
-    """The desired goal ``reset(options=opts)`` must give."""
-    if task == "rack_store":  # the slot's box centre
-        return rack.slot_position(opts["rack_pos"], opts["rack_yaw"], *opts["slot"])
-    if task == "stack":  # the box centres stacked on the target footprint, box 0 at the bottom
-        h = C.OBJECT_HALF_SIZE
-        t = opts["target"]
-        return np.concatenate([[t[0], t[1], (2 * k + 1) * h] for k in range(len(opts["objects"]))])
-    return opts["goal"]
-
-
-def _moved_marker_options(task: str, opts: dict[str, Any]) -> dict[str, Any]:
-    """``opts`` with the goal (the stack's target, the rack's slot to store into) elsewhere, boxes where they were."""
-    if task == "rack_store":  # the goal is the slot: the rack moves with it
-        return dict(opts, rack_pos=np.array([0.6, 0.2, 0.0]))
-    if task == "rack_retrieve":
-        return dict(opts, goal=np.array([-0.4, -0.45, C.OBJECT_HALF_SIZE]))
-    if task == "stack":
-        return dict(opts, target=np.array([-0.4, -0.45, 0.0]))
-    return dict(opts, goal=np.array([-0.4, -0.45, 0.1]))
-
-
-def _regions(task: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    if task == "reach":
-        return {"goal": (reach.GOAL_LOW, reach.GOAL_HIGH)}
-    if task == "stack":
-        return {"target": (stack.TARGET_LOW, stack.TARGET_HIGH)}
-    return {
-        "goal": (pick_and_place.GOAL_LOW, pick_and_place.GOAL_HIGH),
-        "object": (pick_and_place.OBJECT_LOW, pick_and_place.OBJECT_HIGH),
-    }
-
-
 @pytest.mark.parametrize(("env_id", "control_type"), CASES, ids=CASE_IDS)
 def test_reset_options_set_exactly(env_id: str, control_type: str) -> None:
     env = make(env_id, control_type)
     u = env.unwrapped
-    task = task_of(env_id)
-    opts = _valid_options(task)
-    goal = _goal_of(task, opts)
+    task = task_cls(env_id)
+    opts = task.example_options()
+    goal = task.goal_of(opts)
     obs, info = env.reset(seed=0, options=opts)
+    assert info["is_success"] == 0.0  # a reset is not already a success
     np.testing.assert_array_equal(obs["desired_goal"], goal)
     marker = goal[-3:]  # the stack's marker: the top box's place
     np.testing.assert_array_equal(u.model.site_pos[u.sim.site_target], marker)
@@ -294,74 +247,15 @@ def test_reset_options_set_exactly(env_id: str, control_type: str) -> None:
     assert_same_obs(o_none, o_plain)
     assert_same_obs(o_empty, o_plain)
     # the corners of the documented regions are accepted (the rack's own regions: tests/test_rack.py)
-    for key, (low, high) in ({} if task.startswith("rack") else _regions(task)).items():
+    for key, (low, high) in task.option_regions.items():
         for corner in (low, high):
             o, _ = env.reset(seed=0, options={key: corner})
-            if key == "target":  # the stack's footprint: the goal stands on it
-                np.testing.assert_array_equal(o["desired_goal"], _goal_of(task, dict(opts, target=corner)))
-                continue
-            got = o["desired_goal"] if key == "goal" else o["achieved_goal"]
-            np.testing.assert_array_equal(got, corner)
-
-
-def _invalid_stack_options() -> list[tuple[str, Any]]:
-    h = C.OBJECT_HALF_SIZE
-    good = _valid_options("stack")
-    boxes = good["objects"]
-    return [
-        ("unknown-key", {"goal": [0.1, 0.1, 0.1]}),
-        ("not-a-dict", [("target", [0.1, 0.1, 0.0])]),
-        ("objects-one-box", {"objects": boxes[:1]}),
-        ("objects-three-boxes", {"objects": np.vstack([boxes, [[-0.6, -0.4, h]]])}),
-        ("objects-shape-2x2", {"objects": boxes[:, :2]}),
-        ("objects-flat", {"objects": boxes.ravel()}),
-        ("objects-nan", {"objects": np.where(np.eye(2, 3, dtype=bool), np.nan, boxes)}),
-        ("objects-text", {"objects": "two boxes"}),
-        ("objects-in-air", {"objects": boxes + np.array([0.0, 0.0, 0.1])}),
-        ("objects-outside", {"objects": boxes + np.array([1.0, 0.0, 0.0])}),
-        ("objects-touching", {"objects": np.array([[0.5, -0.3, h], [0.5 + 2 * h, -0.3, h]])}),
-        ("yaws-shape", {"object_yaws": [0.1, 0.2, 0.3]}),
-        ("yaws-scalar", {"object_yaws": 0.1}),
-        ("yaws-pi", {"object_yaws": [0.0, np.pi]}),
-        ("yaws-nan", {"object_yaws": [np.nan, 0.0]}),
-        ("yaws-text", {"object_yaws": ["a", "b"]}),
-        ("target-in-air", {"target": [0.0, 0.0, 0.05]}),
-        ("target-outside", {"target": stack.TARGET_HIGH + np.array([0.1, 0.0, 0.0])}),
-        ("target-nan", {"target": [np.nan, 0.0, 0.0]}),
-        ("target-shape-2", {"target": [0.1, 0.1]}),
-        ("target-near-a-box", dict(good, target=boxes[0] * np.array([1.0, 1.0, 0.0]) + np.array([0.3, 0.0, 0.0]))),
-        ("good-target-bad-objects", {"target": good["target"], "objects": boxes - np.array([0.0, 0.0, 1.0])}),
-    ]
-
-
-def _invalid_options(task: str) -> list[tuple[str, Any]]:
-    if task == "stack":
-        return _invalid_stack_options()
-    regions = _regions(task)
-    low, high = regions["goal"]
-    bad: list[tuple[str, Any]] = [
-        ("goal-shape-2", {"goal": [0.1, 0.1]}),
-        ("goal-shape-4", {"goal": [0.1, 0.1, 0.1, 0.1]}),
-        ("goal-shape-1x3", {"goal": [[0.1, 0.1, 0.1]]}),
-        ("goal-nan", {"goal": [np.nan, 0.0, 0.1]}),
-        ("goal-inf", {"goal": [0.0, np.inf, 0.1]}),
-        ("goal-below", {"goal": low - np.array([0.0, 0.0, 0.05])}),
-        ("goal-above", {"goal": high + np.array([0.05, 0.0, 0.0])}),
-        ("goal-text", {"goal": "centre"}),
-        ("unknown-key", {"target": [0.1, 0.1, 0.1]}),
-        ("not-a-dict", [("goal", [0.1, 0.1, 0.1])]),
-    ]
-    if task == "reach":
-        bad.append(("object-on-reach", {"object": [0.1, 0.1, C.OBJECT_HALF_SIZE]}))
-    else:
-        olow, ohigh = regions["object"]
-        bad += [
-            ("object-in-air", {"object": [0.0, 0.0, C.OBJECT_HALF_SIZE + 0.1]}),
-            ("object-outside", {"object": ohigh + np.array([0.1, 0.0, 0.0])}),
-            ("object-nan", {"object": [0.0, np.nan, C.OBJECT_HALF_SIZE]}),
-            ("good-goal-bad-object", {"goal": [0.0, 0.0, 0.1], "object": [0.0, 0.0, -1.0]}),
-        ]
-    return bad
+            if key == "goal":
+                np.testing.assert_array_equal(o["desired_goal"], corner)
+            elif key == "object":
+                np.testing.assert_array_equal(o["achieved_goal"], corner)
+            else:  # e.g. the stack's footprint: the goal stands on it
+                np.testing.assert_array_equal(o["desired_goal"], task.goal_of(dict(opts, **{key: corner})))
 
 
 @pytest.mark.parametrize("env_id", gantry_env.ENV_IDS)
@@ -369,7 +263,7 @@ def test_reset_invalid_options_raise_and_leave_state(env_id: str) -> None:
     env = make(env_id, control_types_of(env_id)[0])
     env.reset(seed=0)
     rollout(env, random_actions(env.action_space, 5, seed=0))
-    for name, options in _invalid_options(task_of(env_id)):
+    for name, options in task_cls(env_id).invalid_options():
         # the env's own state; gymnasium's TimeLimit zeroes its counter before it calls the env's reset
         # (the vector env's episode limit is the env's own: tests/test_vector.py checks it is kept)
         before = sim_state(env)
@@ -378,7 +272,7 @@ def test_reset_invalid_options_raise_and_leave_state(env_id: str) -> None:
         assert_same_state(before, sim_state(env))
         msg = str(err.value)
         assert msg, name
-        if name == "unknown-key" or name == "object-on-reach":
+        if name == "unknown-key":
             for key in env.unwrapped.task.option_keys:
                 assert key in msg, (name, msg)
     # still usable after the errors
@@ -411,7 +305,7 @@ def _collect(env: gymnasium.Env, n: int, seed: int) -> tuple[np.ndarray, np.ndar
 def test_compute_reward_batched_equals_per_sample(env_id: str, control_type: str) -> None:
     env = make(env_id, control_type)
     u = env.unwrapped
-    n = ROLLOUT_STEPS.get(task_of(env_id), 40)
+    n = task_cls(env_id).rollout_steps
     ag, dg, infos, rewards = _collect(env, n, seed=2)
     # the reward step() returned is compute_reward of what it observed
     for i in range(n):
@@ -437,7 +331,7 @@ def test_compute_reward_batched_equals_per_sample(env_id: str, control_type: str
         u.compute_reward(ag.reshape(2, n // 2, -1), relabel.reshape(2, n // 2, -1), info_arr.reshape(2, n // 2))
     )
     np.testing.assert_allclose(batch_2d.ravel(), per_sample, rtol=0, atol=1e-12)
-    if task_of(env_id) in ("pick_and_place", "stack"):
+    if task_cls(env_id).rollout_grasps:
         assert any(i["grasped"] for i in infos), "the scripted rollout never grasped: the test covers too little"
 
 
@@ -446,7 +340,7 @@ def test_sparse_reward_and_success(env_id: str) -> None:
     env = make(env_id, control_types_of(env_id)[0])
     u = env.unwrapped
     task = task_of(env_id)
-    ag, dg, infos, rewards = _collect(env, ROLLOUT_STEPS.get(task, 40), seed=1)
+    ag, dg, infos, rewards = _collect(env, task_cls(env_id).rollout_steps, seed=1)
     assert set(rewards) <= {0.0, -1.0}
     assert set(rewards) == {0.0, -1.0}, "the rollout should contain both failures and successes"
     for a, d, info, r in zip(ag, dg, infos, rewards, strict=True):
@@ -470,8 +364,8 @@ def test_success_threshold_boundary(env_id: str, threshold: float) -> None:
     """A goal just inside / just outside distance_threshold of the achieved goal at reset."""
     env = make(env_id, control_types_of(env_id)[0], distance_threshold=threshold)
     u = env.unwrapped
-    base = _valid_options(task_of(env_id))
-    if task_of(env_id) in ("stack", "rack_retrieve", "rack_store"):  # the boundary on a relabelled goal
+    base = task_cls(env_id).example_options()
+    if "goal" not in task_cls(env_id).option_regions:  # the boundary on a relabelled goal
         obs, info = env.reset(seed=0, options=base)
         ag = obs["achieved_goal"]
         assert info["is_success"] == 0.0  # the boxes lie apart
@@ -498,7 +392,7 @@ def test_success_threshold_boundary(env_id: str, threshold: float) -> None:
 def test_dense_reward_is_sum_of_terms(env_id: str, control_type: str) -> None:
     env = make(env_id, control_type)
     u = env.unwrapped
-    _, _, infos, rewards = _collect(env, ROLLOUT_STEPS.get(task_of(env_id), 30), seed=3)
+    _, _, infos, rewards = _collect(env, task_cls(env_id).rollout_steps, seed=3)
     expected_keys = {f"reward_{t}" for t in u.task.reward_terms}
     bonuses = ("reward_grasp", "reward_lift", "reward_released", "reward_standing", "reward_extract")  # positive
     for info, r in zip(infos, rewards, strict=True):
@@ -642,7 +536,7 @@ def test_render_rgb_array(env_id: str) -> None:
     # 320 x 240: the goal marker (a 25 mm sphere) covers a few dozen pixels of the overview
     width, height = 320, 240
     env = make(env_id, control_types_of(env_id)[0], render_mode="rgb_array", width=width, height=height)
-    opts = _valid_options(task_of(env_id))
+    opts = task_cls(env_id).example_options()
     env.reset(seed=0, options=opts)
     with no_warnings():
         env_render_passive_checker(env.unwrapped)
@@ -650,7 +544,7 @@ def test_render_rgb_array(env_id: str) -> None:
     assert isinstance(frame, np.ndarray) and frame.shape == (height, width, 3) and frame.dtype == np.uint8
     assert frame.std() > 10.0 and len(np.unique(frame.reshape(-1, 3), axis=0)) > 50, "blank frame"
     # the goal marker moves: a few pixels change a lot, the rest of the picture stays
-    env.reset(seed=0, options=_moved_marker_options(task_of(env_id), opts))
+    env.reset(seed=0, options=task_cls(env_id).moved_goal(opts))
     frame2 = env.render()
     changed = np.abs(frame.astype(int) - frame2.astype(int)).max(axis=-1) > 40
     assert changed.sum() >= 10, "moving the goal marker did not change the picture"

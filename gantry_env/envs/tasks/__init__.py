@@ -5,6 +5,8 @@
 
 from __future__ import annotations
 
+import importlib
+
 from gantry_env.envs.tasks.base import REWARD_TYPES, Task
 from gantry_env.errors import GantryValueError
 
@@ -23,11 +25,19 @@ def add_task(task_cls: type[Task]) -> type[Task]:
 
 
 def task_class(task: str | type[Task]) -> type[Task]:
-    """The task class for a name in ``TASKS`` (or a Task subclass itself)."""
+    """The task class for a name in ``TASKS``, a ``"module:Class"`` reference (imported; the registration
+    table's rows name their tasks so) or a Task subclass itself."""
     if isinstance(task, type) and issubclass(task, Task):
         return task
     if isinstance(task, str) and task in TASKS:
         return TASKS[task]
+    if isinstance(task, str) and ":" in task:
+        module, _, name = task.partition(":")
+        try:
+            cls = getattr(importlib.import_module(module), name)
+        except (ImportError, AttributeError) as e:
+            raise GantryValueError(f"task {task!r}: no class {name!r} in module {module!r} ({e})") from None
+        return task_class(cls)
     raise GantryValueError(f"task must be one of {sorted(TASKS)} (or a Task subclass); got {task!r}")
 
 

@@ -231,6 +231,62 @@ class Task(ABC):
         terms = self.compute_terms(achieved_goal, desired_goal, info)
         return np.sum(list(terms.values()), axis=0)
 
+    # --- what the generic tests read (tests/test_envs.py): the task's own examples ---------------
+    #: each reset option that takes a point: its documented region (low, high), corners included
+    option_regions: ClassVar[Mapping[str, tuple[FloatArray, FloatArray]]] = {}
+    #: scripted steps after which a rollout has failed and succeeded (the reward tests' rollouts)
+    rollout_steps: ClassVar[int] = 40
+    #: whether that scripted rollout grasps a box (a task with boxes: True)
+    rollout_grasps: ClassVar[bool] = False
+
+    @classmethod
+    @abstractmethod
+    def example_options(cls) -> dict[str, Any]:
+        """Valid reset options that place the goal and every object (at every version of the task, its
+        default arguments); their reset is not already a success."""
+
+    @classmethod
+    def goal_of(cls, options: Mapping[str, Any]) -> FloatArray:
+        """The ``desired_goal`` that ``reset(options=options)`` gives; default: ``options["goal"]``."""
+        return np.asarray(options["goal"], dtype=np.float64)
+
+    @classmethod
+    def moved_goal(cls, options: Mapping[str, Any]) -> dict[str, Any]:
+        """``options`` with the goal (its marker) elsewhere and every object where it was; default: the
+        goal mirrored across the middle of its region in y."""
+        low, high = cls.option_regions["goal"]
+        g = np.array(options["goal"], dtype=np.float64)
+        g[1] = low[1] + high[1] - g[1]
+        return dict(options, goal=g)
+
+    @classmethod
+    def invalid_options(cls) -> list[tuple[str, Any]]:
+        """Named reset options that ``reset`` must refuse (a ValueError, the env's state as it was): an
+        unknown key, no dict, and :meth:`invalid_point_options` of each point option of ``option_regions``."""
+        bad: list[tuple[str, Any]] = [("unknown-key", {"no_such_option": [0.1, 0.1, 0.1]}),
+                                      ("not-a-dict", [("goal", [0.1, 0.1, 0.1])])]  # fmt: skip
+        for key, (low, high) in cls.option_regions.items():
+            bad += cls.invalid_point_options(key, low, high)
+        return bad
+
+    @classmethod
+    def invalid_point_options(cls, key: str, low: FloatArray, high: FloatArray) -> list[tuple[str, Any]]:
+        """Bad values of the point option ``key`` whose region is ``low`` .. ``high``: a wrong shape, a NaN,
+        an infinity, text, a point below and one beyond the region, and the example options with it bad."""
+        low, high = np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64)
+        mid = (low + high) / 2
+        return [
+            (f"{key}-shape-2", {key: mid[:2]}),
+            (f"{key}-shape-4", {key: [*mid, 0.1]}),
+            (f"{key}-shape-1x3", {key: [mid]}),
+            (f"{key}-nan", {key: [np.nan, mid[1], mid[2]]}),
+            (f"{key}-inf", {key: [mid[0], np.inf, mid[2]]}),
+            (f"{key}-text", {key: "centre"}),
+            (f"{key}-below", {key: low - np.array([0.0, 0.0, 0.05])}),
+            (f"{key}-beyond", {key: high + np.array([0.05, 0.0, 0.0])}),
+            (f"good-options-bad-{key}", dict(cls.example_options(), **{key: [*mid[:2], -1.0]})),
+        ]
+
     # --- helpers for options ---------------------------------------------------------------
     @staticmethod
     def _option_vector(

@@ -295,7 +295,18 @@ class PickAndPlace(Task):
     reward_weights = {"reach": 1.0, "grasp": 0.25, "lift": 0.25, "carry": 1.0, "place": 1.0}
     staged_weights = {"reach": 0.25, "grasp": 0.25, "place": 0.25, "success": 0.25}
     option_keys: tuple[str, ...] = ("goal", "object")
+    option_regions = {"goal": (GOAL_LOW, GOAL_HIGH), "object": (OBJECT_LOW, OBJECT_HIGH)}
+    rollout_steps = 120
+    rollout_grasps = True
     scripted_policy = ScriptedPickAndPlace
+
+    @classmethod
+    def example_options(cls) -> dict[str, Any]:
+        return {"goal": np.array([-0.4, 0.2, 0.11]), "object": np.array([0.5, -0.3, H])}
+
+    @classmethod
+    def invalid_options(cls) -> list[tuple[str, Any]]:
+        return [*super().invalid_options(), ("object-in-air", {"object": [0.0, 0.0, H + 0.1]})]
 
     def __init__(
         self,

@@ -444,6 +444,46 @@ class Rack(Task):
     control_types = ("ee_pose", "joints")
     scripted_policy: ClassVar[type[ScriptedPolicy]] = ScriptedRack
     mode: str = "retrieve"
+    rollout_steps = 260
+    # its point options' regions depend on where the rack stands (tests/test_rack.py): none declared
+    #: the options of the rack in the examples (valid for both modes): level 0, bay 1
+    EXAMPLE_RACK: ClassVar[dict[str, Any]] = {"rack_pos": np.array([0.5, 0.0, 0.0]), "rack_yaw": 0.0, "slot": (0, 1)}
+
+    @classmethod
+    def floor_key(cls) -> str:
+        """The option of the point on the floor: the goal (retrieve) or where the box starts (store)."""
+        return "goal" if cls.mode == "retrieve" else "object"
+
+    @classmethod
+    def example_options(cls) -> dict[str, Any]:
+        floor = np.array([-0.4, 0.2, H])
+        return {**cls.EXAMPLE_RACK, "goal": floor} if cls.mode == "retrieve" else {
+            **cls.EXAMPLE_RACK, "object": floor, "object_yaw": 0.4}  # fmt: skip
+
+    @classmethod
+    def goal_of(cls, options: Mapping[str, Any]) -> FloatArray:
+        if cls.mode == "retrieve":
+            return super().goal_of(options)
+        return slot_position(options["rack_pos"], options["rack_yaw"], *options["slot"])  # the slot's box centre
+
+    @classmethod
+    def moved_goal(cls, options: Mapping[str, Any]) -> dict[str, Any]:
+        if cls.mode == "retrieve":
+            return dict(options, goal=np.array([-0.4, -0.45, H]))
+        return dict(options, rack_pos=np.array([0.6, 0.2, 0.0]))  # the goal is the slot: the rack moves with it
+
+    @classmethod
+    def invalid_options(cls) -> list[tuple[str, Any]]:
+        key = cls.floor_key()
+        return [
+            *super().invalid_options(),
+            *cls.invalid_point_options(key, np.array([*FLOOR_LOW, H]), np.array([*FLOOR_HIGH, H])),
+            (f"{key}-in-air", {key: [0.0, 0.0, H + 0.1]}),
+            ("slot-level", {"slot": (N_LEVELS, 0)}),
+            ("slot-text", {"slot": "top"}),
+            ("rack-yaw-nan", {"rack_yaw": np.nan}),
+            ("rack-pos-outside", {"rack_pos": RACK_HIGH + np.array([0.2, 0.0, 0.0])}),
+        ]
 
     def __init__(
         self,

@@ -38,7 +38,12 @@ class Reach(Task):
     obs_fields = REACH_FIELDS
     reward_weights = {"distance": 1.0}
     option_keys = ("goal",)
+    option_regions = {"goal": (GOAL_LOW, GOAL_HIGH)}
     scripted_policy = ScriptedReach
+
+    @classmethod
+    def example_options(cls) -> dict[str, Any]:
+        return {"goal": np.array([0.31, -0.27, 0.13])}
 
     def check_options(self, options: Mapping[str, Any]) -> None:
         self._option_vector(options, "goal", GOAL_LOW, GOAL_HIGH)

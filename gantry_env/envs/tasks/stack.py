@@ -320,7 +320,54 @@ class Stack(Task):
     }
     staged_weights = {"reach": 0.2, "grasp": 0.2, "place": 0.2, "stacked": 0.2, "released": 0.2}
     option_keys: tuple[str, ...] = ("objects", "object_yaws", "target")
+    option_regions = {"target": (TARGET_LOW, TARGET_HIGH)}
+    rollout_steps = 300
+    rollout_grasps = True
     scripted_policy = ScriptedStack
+
+    @classmethod
+    def example_options(cls) -> dict[str, Any]:  # 2 boxes (the default n_boxes)
+        return {
+            "objects": np.array([[0.5, -0.3, H], [0.3, 0.3, H]]),
+            "object_yaws": np.array([0.3, -1.0]),
+            "target": np.array([-0.4, 0.2, 0.0]),
+        }
+
+    @classmethod
+    def goal_of(cls, options: Mapping[str, Any]) -> FloatArray:
+        """The box centres stacked on the target's footprint, box 0 at the bottom."""
+        t = np.asarray(options["target"], dtype=np.float64)
+        return np.concatenate([[t[0], t[1], (2 * k + 1) * H] for k in range(len(options["objects"]))])
+
+    @classmethod
+    def moved_goal(cls, options: Mapping[str, Any]) -> dict[str, Any]:
+        return dict(options, target=np.array([-0.4, -0.45, 0.0]))
+
+    @classmethod
+    def invalid_options(cls) -> list[tuple[str, Any]]:
+        good = cls.example_options()
+        boxes = good["objects"]
+        return [
+            *super().invalid_options(),
+            ("goal-key", {"goal": [0.1, 0.1, 0.1]}),
+            ("objects-one-box", {"objects": boxes[:1]}),
+            ("objects-three-boxes", {"objects": np.vstack([boxes, [[-0.6, -0.4, H]]])}),
+            ("objects-shape-2x2", {"objects": boxes[:, :2]}),
+            ("objects-flat", {"objects": boxes.ravel()}),
+            ("objects-nan", {"objects": np.where(np.eye(2, 3, dtype=bool), np.nan, boxes)}),
+            ("objects-text", {"objects": "two boxes"}),
+            ("objects-in-air", {"objects": boxes + np.array([0.0, 0.0, 0.1])}),
+            ("objects-outside", {"objects": boxes + np.array([1.0, 0.0, 0.0])}),
+            ("objects-touching", {"objects": np.array([[0.5, -0.3, H], [0.5 + 2 * H, -0.3, H]])}),
+            ("yaws-shape", {"object_yaws": [0.1, 0.2, 0.3]}),
+            ("yaws-scalar", {"object_yaws": 0.1}),
+            ("yaws-pi", {"object_yaws": [0.0, np.pi]}),
+            ("yaws-nan", {"object_yaws": [np.nan, 0.0]}),
+            ("yaws-text", {"object_yaws": ["a", "b"]}),
+            ("target-in-air", {"target": [0.0, 0.0, 0.05]}),
+            ("target-near-a-box", dict(good, target=boxes[0] * np.array([1.0, 1.0, 0.0]) + np.array([0.3, 0.0, 0.0]))),
+            ("good-target-bad-objects", {"target": good["target"], "objects": boxes - np.array([0.0, 0.0, 1.0])}),
+        ]
 
     def __init__(
         self,
