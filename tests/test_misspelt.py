@@ -48,3 +48,13 @@ def test_misspelt_env_id_gate_and_randomize_range() -> None:
         GantryValueError, match=r"unknown randomize range\(s\) \['object_frction'\] \(did you mean 'object_friction'"
     ):
         gym.make("GantryPickAndPlace-v2", randomize={"object_frction": (0.5, 1.0)})
+
+
+def test_a_misspelt_reset_option_changes_nothing() -> None:
+    env = gym.make("GantryPickAndPlace-v2")
+    obs, _ = env.reset(seed=0)
+    with pytest.raises(GantryValueError, match=r"did you mean 'object' or 'object_yaw' for 'obejct'"):
+        env.reset(seed=1, options={"obejct": [0.5, 0.0, 0.0225]})
+    obs2, _ = env.reset(seed=0)
+    assert (obs2["observation"] == obs["observation"]).all()
+    env.close()
