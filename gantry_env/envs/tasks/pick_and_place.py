@@ -155,12 +155,12 @@ def grasp_from_obs(layout: ObsLayout, obs: FloatArray) -> bool:
 
 
 # --- scripted policy -----------------------------------------------------------------------------
-APPROACH_HEIGHT = 0.09  # [m] tcp height above the box before descending
+APPROACH_HEIGHT = 0.09  # [m] tcp height above a box before descending onto it (the rack's and the stack's too)
 CARRY_HEIGHT = 0.10  # [m] box-centre height while carrying
 XY_ALIGN = 0.006  # [m] horizontal alignment before descending / lowering
 NEAR_GOAL = 0.03  # [m] horizontal box-to-goal distance under which the box is lined up, not lifted
 PLACE_TOLERANCE = 0.008  # [m] box-to-goal distance at which a floor goal is released
-DONE_TOLERANCE = 0.02  # [m] a released box this close to a floor goal is left there
+DONE_TOLERANCE = 0.02  # [m] a released box this close to a floor goal is left there (the rack's too)
 YAW_ALIGN = 0.03  # [rad] gripper-to-box yaw error under which the gripper descends (v1)
 
 

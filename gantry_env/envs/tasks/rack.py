@@ -41,6 +41,8 @@ from gantry_env.envs.observation import ObsField, ObsLayout
 from gantry_env.envs.robot import ROBOT_OBS_V1, WORLD_BOUND, gripper_yaw, tcp_rotation
 from gantry_env.envs.tasks.base import FloatArray, Task, closeness, info_column
 from gantry_env.envs.tasks.pick_and_place import (
+    APPROACH_HEIGHT,
+    DONE_TOLERANCE,
     FLOOR_HIGH,
     FLOOR_LOW,
     PICK_AND_PLACE_FIELDS,
@@ -204,14 +206,12 @@ PULL_OUT = 0.15  # [m] a retrieved box is pulled this far out of its slot before
 CARRY_STEP = 0.025  # [m] per control step carrying a box (0.6 m/s: at 1 m/s a box held in a turned wrist slipped)
 TRAVEL_Z = 0.20  # [m] tcp height travelling without a box
 CARRY_Z = 0.10  # [m] box-centre height travelling with it
-APPROACH_HEIGHT = 0.09  # [m] tcp above a box on the floor before descending onto it
 SLOT_LIFT = 0.004  # [m] a box is lifted this much off its shelf before it is pulled out, pushed in this high
 DROP = 0.004  # [m] a box is released this much above the floor (the tilted wrist is at its lowest)
 XY_ALIGN = 0.006  # [m] horizontal alignment over a box / a floor goal before descending / lowering
 NEAR = 0.03  # [m] horizontal distance under which the gripper lines up without going higher
 PLACE_TOLERANCE = 0.006  # [m] box to its place on the floor at which it is released
 INSERT_TOLERANCE = 0.006  # [m] a box pushed into its slot this close to its place is set down
-DONE_TOLERANCE = 0.02  # [m] a released box this close to its goal is left there
 GRASP_RAISE = 0.0055  # [m] a tilted gripper takes a box off the floor this much above its centre
 
 

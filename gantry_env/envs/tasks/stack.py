@@ -37,6 +37,7 @@ from gantry_env.envs.observation import ObsField, ObsLayout
 from gantry_env.envs.robot import ROBOT_OBS_V1, WORLD_BOUND, gripper_yaw, robot_obs, tcp_rotation, tcp_rotations
 from gantry_env.envs.tasks.base import FloatArray, Task, closeness, info_column
 from gantry_env.envs.tasks.pick_and_place import (
+    APPROACH_HEIGHT,
     FLOOR_HIGH,
     FLOOR_LOW,
     OBJECT_INITIAL_POS,
@@ -124,13 +125,12 @@ def grasped_boxes(layout: ObsLayout, obs: FloatArray) -> np.ndarray:
 
 
 # --- scripted policy -----------------------------------------------------------------------------
-APPROACH_HEIGHT = 0.09  # [m] tcp height above a box before descending onto it
 CARRY_HEIGHT = 0.10  # [m] lowest box-centre height while carrying (clears the boxes on the floor)
 CARRY_CLEARANCE = 0.05  # [m] carried box centre at least this far above its place in the stack
 TRAVEL_CLEARANCE = 0.06  # [m] open gripper's tcp at least this far above the highest box top while travelling
 NEAR = 0.03  # [m] horizontal distance under which the gripper lines up without going higher
 FUNNEL_YAW = 0.1  # [m/rad] a yaw error counts as this much horizontal misalignment in the funnel (gate)
-DONE_TOLERANCE = 0.022  # [m] a released box this close to its place in the stack counts as stacked
+DONE_TOLERANCE = 0.022  # [m] a released box this close to its place in the stack counts as stacked (its own value)
 
 
 def release_place(places: FloatArray, boxes: FloatArray, k: int) -> FloatArray:
