@@ -37,10 +37,11 @@ import gymnasium
 import numpy as np
 
 import gantry_env  # noqa: F401  (registers the ids)
+from gantry_env.envs.robot import DEFAULT_CONTROL_TYPE
 from gantry_env.errors import GantryValueError, did_you_mean
 from gantry_env.fileio import atomic_path, write_atomic
 from gantry_env.model.constants import CAMERA_FOLLOW
-from gantry_env.registration import ENV_IDS, ENV_SPECS, control_types_of
+from gantry_env.registration import ENV_IDS, ENV_SPECS, check_control_type, control_types_of
 
 POLICY_KINDS = "policy must be 'scripted', a callable obs -> action or an object with predict()"
 LOAD_HINT = "a model file is loaded first: train.sb3io.load_sb3_model, or python -m train.evaluate --policy PATH"
@@ -344,13 +345,6 @@ def check_env_id(env_id: str) -> None:
         raise GantryValueError(f"unknown env id {env_id!r}{did_you_mean([env_id], ENV_IDS)}; valid: {list(ENV_IDS)}")
 
 
-def check_control_type(control_type: str, env_id: str) -> None:
-    """``control_type`` must be one of ``env_id``'s (those of its version)."""
-    valid = control_types_of(env_id)
-    if control_type not in valid:
-        raise GantryValueError(f"control_type must be one of {valid} for {env_id}; got {control_type!r}")
-
-
 def _space_summary(space: gymnasium.Space) -> str:
     if isinstance(space, gymnasium.spaces.Dict):
         return "Dict(" + ", ".join(f"{k}: {_space_summary(s)}" for k, s in space.spaces.items()) + ")"
@@ -442,7 +436,7 @@ def camera_names(env: gymnasium.Env) -> list[str]:
 # --------------------------------------------------------------------------------------------------
 def make_env(
     env_id: str,
-    control_type: str = "ee",
+    control_type: str = DEFAULT_CONTROL_TYPE,
     *,
     render_mode: str | None = None,
     video_size: tuple[int, int] = (480, 480),

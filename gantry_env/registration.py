@@ -82,6 +82,13 @@ def register_envs() -> None:
             register_task(stem, task, reward_type, version)
 
 
+def check_control_type(control_type: str, eid: str) -> str:
+    """``control_type`` if the registered id takes it (its task's check at its version), else a GantryValueError."""
+    control_types_of(eid)  # a known id
+    kwargs = ENV_SPECS[eid][0]
+    return task_class(kwargs["task"]).check_control_type(control_type, kwargs["version"])
+
+
 def control_types_of(eid: str) -> tuple[str, ...]:
     """The control types a registered id takes (those of its version its task can be solved with; default first)."""
     if eid not in ENV_SPECS:

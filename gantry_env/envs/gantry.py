@@ -16,7 +16,7 @@ from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 from gantry_env.envs.cameras import DEFAULT_IMAGE_SIZE, CameraObserver, check_cameras, image_spaces
 from gantry_env.envs.randomization import DomainRandomizer, check_randomize
 from gantry_env.envs.rendering import fit_to_frame
-from gantry_env.envs.robot import ACTION_SIZES, WORLD_BOUND, GantryRobot, check_version
+from gantry_env.envs.robot import ACTION_SIZES, DEFAULT_CONTROL_TYPE, WORLD_BOUND, GantryRobot, check_version
 from gantry_env.envs.scene import scene_spec
 from gantry_env.envs.sim import GantrySim
 from gantry_env.envs.tasks import Task, task_class
@@ -124,7 +124,7 @@ class GantryEnv(MujocoEnv):
     def __init__(
         self,
         task: str = "reach",
-        control_type: str = "ee",
+        control_type: str = DEFAULT_CONTROL_TYPE,
         reward_type: str = "sparse",
         distance_threshold: float | None = None,
         render_mode: str | None = None,

@@ -65,6 +65,11 @@ def check_version(version: int) -> int:
     return int(version)
 
 
+#: the control type an env, a robot and a scripted policy take when none is given (a task that cannot be
+#: solved with it registers its own first one: ``Task.control_types``)
+DEFAULT_CONTROL_TYPE = "ee"
+
+
 def control_types(version: int = 0) -> tuple[str, ...]:
     """The control types of robot ``version``, in order."""
     return tuple(ACTION_SIZES[check_version(version)])
@@ -160,7 +165,7 @@ Q_REF_UPPER = np.asarray(C.Q_UPPER) - TARGET_MARGIN  # (8,)
 class GantryRobot:
     """Action space and action -> servo targets for one :class:`GantrySim`."""
 
-    def __init__(self, sim: GantrySim, control_type: str = "ee", version: int = 0) -> None:
+    def __init__(self, sim: GantrySim, control_type: str = DEFAULT_CONTROL_TYPE, version: int = 0) -> None:
         self.sim = sim
         self.version = check_version(version)
         self.control_type = check_control_type(control_type, version)

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from gantry_env.envs.observation import ObsLayout
 from gantry_env.envs.robot import (
     ACTION_SIZES,
+    DEFAULT_CONTROL_TYPE,
     MAX_ROT_STEP,
     MAX_YAW_STEP,
     Q_REF_LOWER,
@@ -58,7 +59,7 @@ class ScriptedPolicy:
     gates: ClassVar[Mapping[str, float]] = {}
 
     def __init__(
-        self, control_type: str = "ee", obs: ObsLayout | None = None, version: int = 0, **gates: float
+        self, control_type: str = DEFAULT_CONTROL_TYPE, obs: ObsLayout | None = None, version: int = 0, **gates: float
     ) -> None:
         self.gate: dict[str, float] = check_gates(type(self), gates)
         self.version = check_version(version)
