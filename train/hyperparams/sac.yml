@@ -129,6 +129,8 @@ GantryPickAndPlace-v2: &pnp2
 
 GantryPickAndPlaceDense-v2:
   <<: *pnp2
+  # the staged reward reads the step's info (held, the tcp's distance): HER must keep the infos
+  replay_buffer_kwargs: {n_sampled_goal: 4, goal_selection_strategy: future, copy_info_dict: true}
 
 GantryReach-v2:
   <<: *her
