@@ -108,15 +108,35 @@ def add_box(
 
 # --- observation ---------------------------------------------------------------------------------
 _V, _A = 50.0, 500.0  # [m/s], [rad/s]: generous bounds
-PICK_AND_PLACE_FIELDS = ObsLayout(
-    [
-        ObsField("object_pos", 3, -WORLD_BOUND, WORLD_BOUND, "m", "box position"),
-        ObsField("object_quat", 4, -1.0, 1.0, "", "box orientation, quaternion (w ≥ 0)"),
-        ObsField("object_linvel", 3, -_V, _V, "m/s", "box linear velocity"),
-        ObsField("object_angvel", 3, -_A, _A, "rad/s", "box angular velocity"),
-        ObsField("object_rel_tcp", 3, -2 * WORLD_BOUND, 2 * WORLD_BOUND, "m", "box position relative to the tcp"),
+
+
+def box_fields(prefix: str, what: str = "box") -> list[ObsField]:
+    """The observation fields of one box (``<prefix>_pos``, ``_quat``, ``_linvel``, ``_angvel``, ``_rel_tcp``),
+    described as ``what``: the one layout of a box, written by :func:`observe_box`."""
+    return [
+        ObsField(f"{prefix}_pos", 3, -WORLD_BOUND, WORLD_BOUND, "m", f"{what} position"),
+        ObsField(f"{prefix}_quat", 4, -1.0, 1.0, "", f"{what} orientation, quaternion (w ≥ 0)"),
+        ObsField(f"{prefix}_linvel", 3, -_V, _V, "m/s", f"{what} linear velocity"),
+        ObsField(f"{prefix}_angvel", 3, -_A, _A, "rad/s", f"{what} angular velocity"),
+        ObsField(
+            f"{prefix}_rel_tcp", 3, -2 * WORLD_BOUND, 2 * WORLD_BOUND, "m", f"{what} position relative to the tcp"
+        ),
     ]
-)
+
+
+def observe_box(obs: FloatArray, layout: ObsLayout, prefix: str, qpos: FloatArray, qvel: FloatArray,
+                p_tcp: FloatArray) -> None:  # fmt: skip
+    """Write one box's :func:`box_fields` into ``obs`` from its free joint's ``qpos`` (7,: position,
+    quaternion w, x, y, z) and ``qvel`` (6,: linear, angular); the quaternion with w >= 0 (one of the two
+    equal ones)."""
+    obs[layout[f"{prefix}_pos"]] = qpos[:3]
+    obs[layout[f"{prefix}_quat"]] = qpos[3:7] if qpos[3] >= 0 else -qpos[3:7]
+    obs[layout[f"{prefix}_linvel"]] = qvel[:3]
+    obs[layout[f"{prefix}_angvel"]] = qvel[3:6]
+    obs[layout[f"{prefix}_rel_tcp"]] = qpos[:3] - p_tcp
+
+
+PICK_AND_PLACE_FIELDS = ObsLayout(box_fields("object"))
 PICK_AND_PLACE_OBS = ROBOT_OBS + PICK_AND_PLACE_FIELDS  # v0's whole observation
 
 
@@ -407,14 +427,7 @@ class PickAndPlace(Task):
         return np.clip(xy, FLOOR_LOW, FLOOR_HIGH)
 
     def observe(self, obs: FloatArray, p_tcp: FloatArray) -> None:
-        L = self.obs
-        qpos = self.sim.object_qpos  # (7,) position, quaternion (w, x, y, z)
-        qvel = self.sim.object_qvel  # (6,) linear, angular
-        obs[L["object_pos"]] = qpos[:3]
-        obs[L["object_quat"]] = qpos[3:7] if qpos[3] >= 0 else -qpos[3:7]  # w >= 0: one of the two equal ones
-        obs[L["object_linvel"]] = qvel[:3]
-        obs[L["object_angvel"]] = qvel[3:6]
-        obs[L["object_rel_tcp"]] = qpos[:3] - p_tcp
+        observe_box(obs, self.obs, "object", self.sim.object_qpos, self.sim.object_qvel, p_tcp)
 
     def achieved_goal(self, p_tcp: FloatArray) -> FloatArray:
         return self.sim.object_qpos[:3].copy()

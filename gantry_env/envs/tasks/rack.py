@@ -51,6 +51,7 @@ from gantry_env.envs.tasks.pick_and_place import (
     add_box,
     box_yaw,
     grasp_from_obs,
+    observe_box,
     quat_from_yaw,
 )
 from gantry_env.envs.tasks.stack import _quarter
@@ -634,13 +635,7 @@ class Rack(Task):
     # --- observation and info -------------------------------------------------------------------
     def observe(self, obs: FloatArray, p_tcp: FloatArray) -> None:
         L = self.obs
-        qpos = self.sim.object_qpos
-        qvel = self.sim.object_qvel
-        obs[L["object_pos"]] = qpos[:3]
-        obs[L["object_quat"]] = qpos[3:7] if qpos[3] >= 0 else -qpos[3:7]
-        obs[L["object_linvel"]] = qvel[:3]
-        obs[L["object_angvel"]] = qvel[3:6]
-        obs[L["object_rel_tcp"]] = qpos[:3] - p_tcp
+        observe_box(obs, L, "object", self.sim.object_qpos, self.sim.object_qvel, p_tcp)
         obs[L["rack_pos"]] = self.rack_pos
         obs[L["rack_yaw"]] = (math.cos(self.rack_yaw), math.sin(self.rack_yaw))
         obs[L["slot_pos"]] = self.slot_pos

@@ -45,9 +45,11 @@ from gantry_env.envs.tasks.pick_and_place import (
     REACH_SCALE,
     ScriptedPickAndPlace,
     add_box,
+    box_fields,
     box_yaw,
     grasped,
     is_grasped,
+    observe_box,
     quat_from_yaw,
 )
 from gantry_env.errors import GantryValueError
@@ -81,23 +83,13 @@ def stack_targets(target: FloatArray, n: int) -> FloatArray:
 
 
 # --- observation ---------------------------------------------------------------------------------
-_V, _A = 50.0, 500.0  # [m/s], [rad/s]: generous bounds
 
 
 def stack_fields(n: int) -> ObsLayout:
     """The task's fields for ``n`` boxes: each box's pose, velocity, position relative to the tcp; the target."""
     fields = []
     for k in range(n):
-        b = box_name(k)
-        fields += [
-            ObsField(f"{b}_pos", 3, -WORLD_BOUND, WORLD_BOUND, "m", f"box {k} position"),
-            ObsField(f"{b}_quat", 4, -1.0, 1.0, "", f"box {k} orientation, quaternion (w ≥ 0)"),
-            ObsField(f"{b}_linvel", 3, -_V, _V, "m/s", f"box {k} linear velocity"),
-            ObsField(f"{b}_angvel", 3, -_A, _A, "rad/s", f"box {k} angular velocity"),
-            ObsField(
-                f"{b}_rel_tcp", 3, -2 * WORLD_BOUND, 2 * WORLD_BOUND, "m", f"box {k} position relative to the tcp"
-            ),
-        ]
+        fields += box_fields(box_name(k), f"box {k}")
     fields.append(ObsField("target_pos", 3, -WORLD_BOUND, WORLD_BOUND, "m", "target footprint centre (on the floor)"))
     return ObsLayout(fields)
 
@@ -493,14 +485,7 @@ class Stack(Task):
         L = self.obs
         d = self.sim.data
         for k in range(self.n):
-            b = box_name(k)
-            qpos = d.qpos[self.qpos_adr[k]]  # (7,) position, quaternion (w, x, y, z)
-            qvel = d.qvel[self.qvel_adr[k]]  # (6,) linear, angular
-            obs[L[f"{b}_pos"]] = qpos[:3]
-            obs[L[f"{b}_quat"]] = qpos[3:7] if qpos[3] >= 0 else -qpos[3:7]
-            obs[L[f"{b}_linvel"]] = qvel[:3]
-            obs[L[f"{b}_angvel"]] = qvel[3:6]
-            obs[L[f"{b}_rel_tcp"]] = qpos[:3] - p_tcp
+            observe_box(obs, L, box_name(k), d.qpos[self.qpos_adr[k]], d.qvel[self.qvel_adr[k]], p_tcp)
         obs[L["target_pos"]] = self.target
 
     def achieved_goal(self, p_tcp: FloatArray) -> FloatArray:
