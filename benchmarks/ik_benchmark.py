@@ -35,8 +35,8 @@ from benchmarks.machine import table_header
 from gantry_env import kinematics as K
 from gantry_env.fileio import write_json_atomic as _write_json_atomic
 from gantry_env.kinematics import ik
-from gantry_env.kinematics.so3 import rotation_error
 from gantry_env.model import constants as C
+from gantry_env.rotations import rotation_error
 
 TOL = 1e-6  # [m] and [rad]
 TARGET_SUCCESS = 0.999

@@ -12,9 +12,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from gantry_env import rotations as so3
 from gantry_env.errors import GantryValueError
 from gantry_env.kinematics import forward as K
-from gantry_env.kinematics import so3
 from gantry_env.model.assets import assets_dir
 from gantry_env.model.constants import (
     ARM_BASE_HEIGHT,
@@ -383,7 +383,7 @@ def test_mjcf_kinematic_constants_agree(model: mujoco.MjModel, data: mujoco.MjDa
 
 
 # ----------------------------------------------------------------------------------------------
-# SO(3) helpers (gantry_env.kinematics.so3) against MuJoCo's quaternion routines
+# SO(3) helpers (gantry_env.rotations) against MuJoCo's quaternion routines
 # ----------------------------------------------------------------------------------------------
 def _mj_rotation(w: np.ndarray) -> np.ndarray:
     """Rotation matrix (3, 3) of the rotation vector w (3,) [rad], built by MuJoCo (axis-angle -> quat -> mat)."""

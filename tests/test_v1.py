@@ -15,8 +15,8 @@ import gantry_env  # noqa: F401
 from gantry_env.envs.robot import MAX_ROT_STEP, MAX_YAW_STEP, down_at_yaw, gripper_yaw, tcp_rotation
 from gantry_env.envs.tasks.pick_and_place import box_yaw, is_grasped
 from gantry_env.kinematics import fk
-from gantry_env.kinematics.so3 import exp, rotation_error
 from gantry_env.model import constants as C
+from gantry_env.rotations import exp, rotation_error
 
 OBJECT = [0.3, -0.2, 0.0225]  # [m] on the floor
 GOAL = [-0.4, 0.3, 0.1]  # [m]

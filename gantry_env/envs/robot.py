@@ -39,9 +39,9 @@ from gantry_env.envs.sim import GantrySim
 from gantry_env.errors import GantryValueError
 from gantry_env.kinematics.forward import fk_and_jacobian
 from gantry_env.kinematics.ik import Q_HOME, R_WORLD_TCP_DOWN, differential_ik_step
-from gantry_env.kinematics.so3 import exp as so3_exp
-from gantry_env.kinematics.so3 import rot_z
 from gantry_env.model import constants as C
+from gantry_env.rotations import exp as so3_exp
+from gantry_env.rotations import rot_z
 
 FloatArray = NDArray[np.float64]
 

@@ -1,6 +1,6 @@
 """Forward kinematics and Jacobians, closed-form and numerical IK, the per-step differential IK.
 
-Rotation helpers (exp, log, rotation errors, elementary rotations, quaternions): :mod:`gantry_env.kinematics.so3`.
+Rotation helpers (exp, log, rotation errors, elementary rotations, quaternions): :mod:`gantry_env.rotations`.
 """
 
 from gantry_env.kinematics.forward import (

@@ -50,7 +50,7 @@ What is here
   are frozen.
 
 Every Jacobian step above is the one damped-least-squares law of :mod:`gantry_env.kinematics.dls`,
-with the parameters named there; rotations come from :mod:`gantry_env.kinematics.so3`.
+with the parameters named there; rotations come from :mod:`gantry_env.rotations`.
 
 Every solver checks its final answer with :mod:`gantry_env.kinematics` (``arm_fk`` / ``fk``):
 ``IKResult.converged`` is true only if the position error is at most ``tol_pos``, the rotation error
@@ -66,10 +66,10 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from gantry_env import rotations as so3
 from gantry_env.errors import GantryValueError
-from gantry_env.kinematics import dls, so3
+from gantry_env.kinematics import dls
 from gantry_env.kinematics import forward as K
-from gantry_env.kinematics.so3 import rotation_error, rotation_error_components, rotation_error_vector
 from gantry_env.model.constants import (
     ARM_BASE_HEIGHT,
     ARM_LOWER,
@@ -81,6 +81,7 @@ from gantry_env.model.constants import (
     Q_UPPER,
     TOOL_LENGTH,
 )
+from gantry_env.rotations import rotation_error, rotation_error_components, rotation_error_vector
 
 FloatArray = NDArray[np.float64]
 

@@ -23,9 +23,9 @@ from typing import NamedTuple
 import numpy as np
 
 from gantry_env.fileio import write_atomic
-from gantry_env.kinematics.so3 import quat_from_matrix, rot_x, rot_z, zero_tiny
 from gantry_env.model import constants as C
 from gantry_env.model.assets import SOURCE_ASSETS
+from gantry_env.rotations import quat_from_matrix, rot_x, rot_z, zero_tiny
 
 
 class Servo(NamedTuple):

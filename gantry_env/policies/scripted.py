@@ -39,9 +39,9 @@ from gantry_env.envs.robot import (
 from gantry_env.errors import GantryValueError, unknown_names
 from gantry_env.kinematics.forward import fk_and_jacobian
 from gantry_env.kinematics.ik import Q_HOME, R_WORLD_TCP_DOWN, differential_ik_step
-from gantry_env.kinematics.so3 import log as so3_log
-from gantry_env.kinematics.so3 import wrap_angle
 from gantry_env.model import constants as C
+from gantry_env.rotations import log as so3_log
+from gantry_env.rotations import wrap_angle
 
 FloatArray = NDArray[np.float64]
 

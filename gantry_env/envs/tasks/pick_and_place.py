@@ -17,9 +17,9 @@ from gantry_env.envs.observation import ObsField, ObsLayout
 from gantry_env.envs.robot import ROBOT_OBS, WORLD_BOUND, gripper_yaw, tcp_rotation
 from gantry_env.envs.tasks.base import FloatArray, Task, closeness, goal_distance, info_column
 from gantry_env.errors import GantryValueError
-from gantry_env.kinematics.so3 import wrap_angle
 from gantry_env.model import constants as C
 from gantry_env.policies.scripted import ScriptedPolicy
+from gantry_env.rotations import box_yaw, quat_from_yaw, wrap_angle
 
 H = C.OBJECT_HALF_SIZE
 #: Box and goal are drawn in this floor region [m] (x, y); box and goal at least MIN_SEPARATION apart.
@@ -138,17 +138,6 @@ def observe_box(obs: FloatArray, layout: ObsLayout, prefix: str, qpos: FloatArra
 
 PICK_AND_PLACE_FIELDS = ObsLayout(box_fields("object"))
 PICK_AND_PLACE_OBS = ROBOT_OBS + PICK_AND_PLACE_FIELDS  # v0's whole observation
-
-
-def box_yaw(quat: FloatArray) -> float:
-    """Turn [rad] of the box about the vertical from its quaternion (w, x, y, z) (a box resting on a face)."""
-    w, x, y, z = (float(v) for v in quat)
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
-def quat_from_yaw(yaw: float) -> FloatArray:
-    """(4,) quaternion (w, x, y, z) of a turn ``yaw`` [rad] about the vertical."""
-    return np.array([math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)])
 
 
 def grasped(rel_tcp: FloatArray, opening: Any) -> np.ndarray:

@@ -49,17 +49,15 @@ from gantry_env.envs.tasks.pick_and_place import (
     PLACE_SCALE,
     REACH_SCALE,
     add_box,
-    box_yaw,
     grasp_from_obs,
     observe_box,
-    quat_from_yaw,
 )
-from gantry_env.envs.tasks.stack import _quarter
 from gantry_env.errors import GantryValueError
 from gantry_env.kinematics.forward import fk
-from gantry_env.kinematics.so3 import log as so3_log
 from gantry_env.model import constants as C
 from gantry_env.policies.scripted import ScriptedPolicy
+from gantry_env.rotations import box_yaw, quarter_turn, quat_from_yaw
+from gantry_env.rotations import log as so3_log
 
 H = C.OBJECT_HALF_SIZE
 
@@ -388,7 +386,7 @@ class ScriptedRack(ScriptedPolicy):
 
     def _grasp_target(self, v: _View) -> Plan:
         psi = math.atan2(v.a[1], v.a[0])
-        psi_g = psi + _quarter(v.box_yaw - psi)
+        psi_g = psi + quarter_turn(v.box_yaw - psi)
         R_grasp = tool_rotation(np.array([math.cos(psi_g), math.sin(psi_g), 0.0]), -v.tilt)
         grasp_p = v.b + np.array([0.0, 0.0, GRASP_RAISE if v.tilt > 0 else 0.0])
         d = grasp_p - v.p

@@ -46,15 +46,14 @@ from gantry_env.envs.tasks.pick_and_place import (
     ScriptedPickAndPlace,
     add_box,
     box_fields,
-    box_yaw,
     grasped,
     is_grasped,
     observe_box,
-    quat_from_yaw,
 )
 from gantry_env.errors import GantryValueError
 from gantry_env.model import constants as C
 from gantry_env.policies.scripted import ScriptedPolicy
+from gantry_env.rotations import box_yaw, quarter_turn, quat_from_yaw
 
 H = C.OBJECT_HALF_SIZE
 N_BOXES = (2, 3)  # the valid values of the env argument n_boxes
@@ -167,12 +166,6 @@ def stack_phases(layout: ObsLayout, obs: FloatArray) -> tuple[np.ndarray, np.nda
     return held, nxt, np.array([s for _, _, s in phases], dtype=bool).reshape(len(obs), n)
 
 
-def _quarter(angle: float) -> float:
-    """``angle`` [rad] wrapped into [-pi/4, pi/4): the shortest of the four equivalent turns of a box."""
-    q = 0.5 * math.pi
-    return angle - q * round(angle / q)
-
-
 class ScriptedStack(ScriptedPolicy):
     """Pick box k (the lowest not yet stacked), carry it above the stack, place it on box k-1 at its yaw,
     release, rise, and go for the next; stateless (every decision is a function of the observation)."""
@@ -277,12 +270,12 @@ class ScriptedStack(ScriptedPolicy):
         if k is not None:
             if k == 0:
                 return now
-            return now + _quarter(s["yaws"][k - 1] - s["yaws"][k])
+            return now + quarter_turn(s["yaws"][k - 1] - s["yaws"][k])
         j = s["next"]
         if j is None:
             return now
         theta = s["yaws"][j]
-        return now - _quarter(now - theta)
+        return now - quarter_turn(now - theta)
 
     def _funnel(self, d_xy: float, obs: dict[str, FloatArray]) -> float:
         """With the ``funnel`` gate: the share (0..1) of the approach height to stay up at, growing with the
