@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 import gantry_env
-from gantry_env.envs import GantryEnv
+from gantry_env.envs.gantry import GantryEnv
 from gantry_env.envs.tasks import Task, pick_and_place, rack, stack, task_class
 from gantry_env.errors import GantryValueError
 from gantry_env.model import constants as C

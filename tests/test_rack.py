@@ -18,7 +18,7 @@ import pytest
 from expert_runs import SLOW_EPISODES, check_expert_runs
 
 import gantry_env  # noqa: F401
-from gantry_env.envs import GantryEnv
+from gantry_env.envs.gantry import GantryEnv
 from gantry_env.envs.tasks import rack
 from gantry_env.errors import GantryValueError
 from gantry_env.kinematics import fk, gantry_ik

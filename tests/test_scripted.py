@@ -15,8 +15,9 @@ import pytest
 
 import gantry_env
 from gantry_env.envs.robot import ROBOT_OBS, control_types, gripper_yaw, tcp_rotation
-from gantry_env.envs.tasks.pick_and_place import PickAndPlace, box_yaw
-from gantry_env.policies import ScriptedPickAndPlace, ScriptedReach, make_scripted_policy
+from gantry_env.envs.tasks.pick_and_place import PickAndPlace, ScriptedPickAndPlace, box_yaw
+from gantry_env.envs.tasks.reach import ScriptedReach
+from gantry_env.policies import make_scripted_policy
 from gantry_env.registration import control_types_of
 
 CASES = [(env_id, ct) for env_id in gantry_env.ENV_IDS for ct in control_types_of(env_id)]

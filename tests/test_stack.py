@@ -17,7 +17,7 @@ import pytest
 from expert_runs import SLOW_EPISODES, check_expert_runs
 
 import gantry_env  # noqa: F401
-from gantry_env.envs import GantryEnv
+from gantry_env.envs.gantry import GantryEnv
 from gantry_env.envs.robot import control_types
 from gantry_env.envs.tasks import stack
 from gantry_env.envs.tasks.pick_and_place import box_yaw
