@@ -19,11 +19,9 @@ The parameters of each user are named here, once. They differ on purpose:
   step). Its numbers set the envs' behaviour and every scripted-controller result: they stay as they are;
 - the solvers (``SOLVER_*``) use Levenberg-Marquardt damping ``lambda^2 = SOLVER_DAMPING + |e|^2``
   (large far from the goal, tiny near it) so that they converge to 1e-9 .. 1e-6 in few iterations.
-  The controller's numbers make them worse (measured on seeded random in-range targets, tolerance
-  1e-6): its 1e-4 as base damping lowers pure DLS from home (``arm_ik(init="q0")``) from 79.7 % to
-  74.4 % of 2000 arm poses (18 -> 30 iterations) and ``gantry_ik``'s DLS fallbacks alone from 91 % to
-  7 % of 300 poses; its 5:1 joint weights in ``gantry_ik(mode="local")`` cost 22 % more iterations
-  than the solvers' 20:1 for the same successes.
+  The controller's numbers would make them converge less often and in more iterations: its constant
+  damping slows the last steps, its 5:1 joint weights move the arm more than the solvers' 20:1
+  (``benchmarks/ik_benchmark.py`` measures the solvers; docs/performance.md has the numbers).
 """
 
 from __future__ import annotations
