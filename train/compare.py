@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from gantry_env.errors import did_you_mean
 from gantry_env.evaluation import evaluate_policy
 from gantry_env.fileio import savefig_atomic, write_atomic, write_json_atomic
 from train.sb3io import load_sb3_model, software_versions
@@ -297,7 +298,9 @@ def main(argv: list[str] | None = None) -> int:
         unknown = [n for n in args.only if not (runs_dir / n).is_dir()]
         if unknown:
             have = sorted(d.name for d in runs_dir.iterdir() if d.is_dir()) if runs_dir.is_dir() else []
-            print(f"error: --only names no folder under {runs_dir}: {unknown}; the folders: {have}", file=sys.stderr)
+            hint = did_you_mean(unknown, have)
+            msg = f"error: --only names no folder under {runs_dir}: {unknown}{hint}; the folders: {have}"
+            print(msg, file=sys.stderr)
             return 2
     runs = find_runs(runs_dir, args.only)
     if not runs:
