@@ -5,7 +5,9 @@
    its scene object and observation field, bad options refused, its scripted policy succeeding, and
    the generic tests of ``tests/test_envs.py`` on its ids.
 2. ``gantry_env/envs/tasks/reach.py`` copied to a new task under a new name, plus its one row in
-   ``ENV_TABLE``, with no other edit, in a copy of the tree: the generic tests of the new ids pass there.
+   ``ENV_TABLE``, with no other edit, in a copy of the tree: once its fingerprints are generated
+   (``python -m tests.test_fingerprints --add``), the tests of every file that iterates over the ids
+   pass there on the new ids.
 """
 
 from __future__ import annotations
@@ -162,6 +164,17 @@ def test_a_task_may_name_its_control_types(guide: tuple[types.ModuleType, list[s
 # reach.py copied under a new name: one file and one row, nothing else
 # --------------------------------------------------------------------------------------------------
 COPIED = ("gantry_env", "assets", "tests", "train", "pyproject.toml")
+#: the test files that run over every registered id
+GENERIC_FILES = (
+    "tests/test_envs.py",
+    "tests/test_spaces.py",
+    "tests/test_vector.py",
+    "tests/test_fingerprints.py",
+    "tests/test_scripted.py",
+    "tests/test_env_fuzz.py",
+    "tests/test_sb3_vec.py",
+    "tests/test_rewards.py",
+)
 NEW_ROWS = (
     '    ("ReachCopy", "gantry_env.envs.tasks.reach_copy:ReachCopy", "sparse", (0, 1, 2)),\n'
     '    ("ReachCopyDense", "gantry_env.envs.tasks.reach_copy:ReachCopy", "dense", (0, 1, 2)),\n'
@@ -198,12 +211,17 @@ def test_a_copy_of_reach_is_one_file_and_one_row(tmp_path: Path) -> None:
     env = {"PYTHONPATH": str(tree), "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}
     out = subprocess.run([sys.executable, "-c", check], cwd=tree, env=env, capture_output=True, text=True)
     assert out.returncode == 0 and ast.literal_eval(out.stdout.strip()) == sorted(new_ids), out.stderr
-    # the generic tests of the new ids, and their hyperparameters (reach's, the family default)
-    argv = ["-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", "tests/test_envs.py",
+    # the new ids' seeded-episode fingerprints: generated, as the docs' tables are (make docs)
+    add = subprocess.run([sys.executable, "-m", "tests.test_fingerprints", "--add"], cwd=tree, env=env,
+                         capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert add.returncode == 0 and add.stdout.count("added GantryReachCopy") == add.stdout.count("added"), add.stderr
+    # the generic tests of the new ids (every test file that iterates over the ids), and their
+    # hyperparameters (reach's, the family default)
+    argv = ["-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *GENERIC_FILES,
             "tests/test_train.py::test_every_id_has_hyperparameters", "-k", "ReachCopy or every_id"]  # fmt: skip
     run = subprocess.run([sys.executable, *argv], cwd=tree, env=env, capture_output=True, text=True, timeout=900)
     tail = run.stdout[-3000:] + run.stderr[-2000:]
     assert run.returncode == 0, tail
     passed = int(re.search(r"(\d+) passed", run.stdout).group(1))  # type: ignore[union-attr]
-    assert passed >= 100, tail  # every generic test of the 6 ids, each control type
+    assert passed >= 300, tail  # every generic test of the 6 ids, each control type
     assert "failed" not in run.stdout.splitlines()[-1]
