@@ -1,6 +1,7 @@
 """Frame times of the env's own render path against the scene's full settings, side by side in one run.
 
-    .venv/bin/python -m benchmarks.render_speed            # a table; writes benchmarks/results/render_speed.json
+    .venv/bin/python -m benchmarks.render_speed            # a table; writes outputs/benchmarks/render_speed.json
+    .venv/bin/python -m benchmarks.render_speed --out benchmarks/results/render_speed.json   # the committed one
     .venv/bin/python -m benchmarks.render_speed --frames 5 --out /tmp/r.json   # quick
 
 For each frame size (84 x 84 observations, 480 x 480 videos, 800 x 600 pictures) and camera: the
@@ -19,12 +20,12 @@ import argparse
 import os
 import sys
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
+from benchmarks import default_out
+
 SIZES = ((84, 84), (480, 480), (800, 600))
 CAMERAS = ("follow", "overview")
 ENV_ID = "GantryPickAndPlace-v2"
@@ -106,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.render_speed", description=__doc__.splitlines()[0])
     p.add_argument("--frames", type=int, default=30)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "render_speed.json"))
+    p.add_argument("--out", default=str(default_out("render_speed")), help="result file (default: %(default)s)")
     args = p.parse_args(argv)
     if args.frames < 1:
         p.error(f"--frames must be a positive integer; got {args.frames}")
