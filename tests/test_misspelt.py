@@ -58,3 +58,14 @@ def test_a_misspelt_reset_option_changes_nothing() -> None:
     obs2, _ = env.reset(seed=0)
     assert (obs2["observation"] == obs["observation"]).all()
     env.close()
+
+
+def test_a_misspelt_reset_distribution_argument_changes_nothing() -> None:
+    env = gym.make("GantryPickAndPlace-v2").unwrapped
+    before = dict(env.task.distribution)
+    with pytest.raises(
+        GantryValueError, match=r"did you mean 'object_region' or 'object_yaw_range' for 'object_regoin'"
+    ):
+        env.set_reset_distribution(object_regoin=((0.0, 0.0), (0.1, 0.1)))
+    assert env.task.distribution == before
+    env.close()

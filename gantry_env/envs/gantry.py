@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import logging
 import math
 from collections import deque
@@ -328,6 +329,10 @@ class GantryEnv(MujocoEnv):
         setter = getattr(self.task, "set_reset_distribution", None)
         if setter is None:
             raise GantryValueError(f"task {self.task.name!r} has no reset distribution to set")
+        valid = list(inspect.signature(setter).parameters)
+        unknown = sorted(set(distribution) - set(valid))
+        if unknown:
+            raise unknown_names("reset distribution argument(s)", unknown, valid, f" of task {self.task.name!r}")
         result: dict[str, Any] = setter(**distribution)
         return result
 
