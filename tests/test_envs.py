@@ -353,7 +353,7 @@ def test_sparse_reward_and_success(env_id: str) -> None:
         elif task in ("rack_retrieve", "rack_store"):  # in place, at its height, at rest, released
             ok = dist < u.task.distance_threshold and abs(a[2] - d[2]) < rack.REST_HEIGHT
             assert info["is_success"] == float(ok and info["box_speed"] < rack.REST_SPEED and not info["grasped"])
-        elif type(u.task).success is Task.success:  # the base class's rule: the distance below the threshold
+        elif type(u.task).success_of is Task.success_of:  # the base class's rule: the distance below the threshold
             assert info["is_success"] == float(dist < u.task.distance_threshold)
         else:  # a task's own rule (its file declares it)
             assert info["is_success"] == u.task.success(a, d, info)

@@ -219,15 +219,20 @@ class Task(ABC):
         """1.0 where ``distance`` [m] is below the threshold, else 0.0 (float for a float, array for an array)."""
         return np.less(distance, self.distance_threshold) * 1.0
 
+    def success_of(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Any) -> FloatArray:
+        """The one success rule, 1.0 or 0.0, vectorised over leading batch dimensions (HER relabels goals):
+        ``info["is_success"]`` is its value at a step and the sparse reward is it minus 1. Default: the
+        distance below the threshold. A task whose success needs more overrides it, reading the step's
+        info (``step_info``) for what the goals do not say."""
+        return self.success_from_distance(goal_distance(achieved_goal, desired_goal))
+
     def success(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Mapping[str, Any]) -> float:
-        """``info["is_success"]`` of one step (``info`` holds ``step_info`` and ``distance``); default: the
-        distance below the threshold. A task whose success needs more than the distance overrides it
-        (and ``compute_reward`` to match)."""
-        return float(self.success_from_distance(info["distance"]))
+        """``info["is_success"]`` of one step (``info`` holds ``step_info`` and ``distance``): :meth:`success_of`."""
+        return float(self.success_of(achieved_goal, desired_goal, info))
 
     def compute_reward(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Any) -> FloatArray:
         if self.reward_type == "sparse":  # 0 on success, -1 otherwise
-            return self.success_from_distance(goal_distance(achieved_goal, desired_goal)) - 1.0
+            return self.success_of(achieved_goal, desired_goal, info) - 1.0
         terms = self.compute_terms(achieved_goal, desired_goal, info)
         return np.sum(list(terms.values()), axis=0)
 

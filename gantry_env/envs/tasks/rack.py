@@ -670,18 +670,9 @@ class Rack(Task):
         free = info_column(info, "grasped", shape) < 0.5
         return np.logical_and.reduce([d < self.distance_threshold, level, free]), rest
 
-    def _success(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Any) -> FloatArray:
-        return np.logical_and(*self._in_place_and_rest(achieved_goal, desired_goal, info)) * 1.0
-
-    def success(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Mapping[str, Any]) -> float:
+    def success_of(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Any) -> FloatArray:
         """The box within the threshold of its goal, at its height (on the floor / its shelf), at rest, released."""
-        return float(self._success(achieved_goal, desired_goal, info))
-
-    def compute_reward(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Any) -> FloatArray:
-        if self.reward_type == "sparse":
-            return self._success(achieved_goal, desired_goal, info) - 1.0
-        terms = self.compute_terms(achieved_goal, desired_goal, info)
-        return np.sum(list(terms.values()), axis=0)
+        return np.logical_and(*self._in_place_and_rest(achieved_goal, desired_goal, info)) * 1.0
 
     def compute_terms(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Any) -> dict[str, FloatArray]:
         """reach -w|box - tcp| (until the box is in place); grasp +w while held; extract +w * the fraction
@@ -704,7 +695,7 @@ class Rack(Task):
             "extract": w["extract"] * info_column(info, "extracted", shape),
             "carry": -w["carry"] * held * d,
             "place": -w["place"] * d,
-            "released": w["released"] * self._success(a, g, info),
+            "released": w["released"] * self.success_of(a, g, info),
         }
 
     def staged_terms(

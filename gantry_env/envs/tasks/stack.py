@@ -513,22 +513,17 @@ class Stack(Task):
         diff = (a - g).reshape(*np.broadcast_shapes(a.shape, g.shape)[:-1], self.n, 3)
         return np.linalg.norm(diff, axis=-1)  # (..., n)
 
-    def _success(self, d: FloatArray, info: Any) -> FloatArray:
+    def success_of(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Any) -> FloatArray:
+        """Every box within the threshold of its place, every box at rest, the gripper holding none."""
+        return self._success_at(self._box_distances(achieved_goal, desired_goal), info)
+
+    def _success_at(self, d: FloatArray, info: Any) -> FloatArray:
+        """:meth:`success_of` from the boxes' distances to their places ``d`` (..., n)."""
         shape = d.shape[:-1]
         placed = np.all(d < self.distance_threshold, axis=-1)
         rest = info_column(info, "max_box_speed", shape) < REST_SPEED
         free = info_column(info, "grasped", shape) < 0.5
         return (placed & rest & free) * 1.0
-
-    def success(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Mapping[str, Any]) -> float:
-        """Every box within the threshold of its place, every box at rest, the gripper holding none."""
-        return float(self._success(self._box_distances(achieved_goal, desired_goal), info))
-
-    def compute_reward(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Any) -> FloatArray:
-        if self.reward_type == "sparse":
-            return self._success(self._box_distances(achieved_goal, desired_goal), info) - 1.0
-        terms = self.compute_terms(achieved_goal, desired_goal, info)
-        return np.sum(list(terms.values()), axis=0)
 
     def compute_terms(self, achieved_goal: FloatArray, desired_goal: FloatArray, info: Any) -> dict[str, FloatArray]:
         """Staged on the box k to move now (the lowest not within the threshold of its place, or the one
@@ -565,7 +560,7 @@ class Stack(Task):
             "carry": -w["carry"] * held * of_k(d),
             "place": -w["place"] * np.sum(d, axis=-1),
             "released": w["released"] * (all_placed & ~any_held),
-            "standing": w["standing"] * self._success(d, info),
+            "standing": w["standing"] * self._success_at(d, info),
         }
 
     def staged_terms(self, d: FloatArray, grasped: FloatArray, tcp_distance: FloatArray) -> dict[str, FloatArray]:
