@@ -69,3 +69,12 @@ def test_a_misspelt_reset_distribution_argument_changes_nothing() -> None:
         env.set_reset_distribution(object_regoin=((0.0, 0.0), (0.1, 0.1)))
     assert env.task.distribution == before
     env.close()
+
+
+def test_a_misspelt_command_line_option(capsys: pytest.CaptureFixture[str]) -> None:
+    from train import compare
+
+    with pytest.raises(SystemExit) as e:
+        compare.main(["--epsiodes", "3"])
+    assert e.value.code == 2
+    assert "did you mean '--episodes' for '--epsiodes'" in capsys.readouterr().err

@@ -12,9 +12,15 @@ EXPECTED_ERRORS: tuple[type[BaseException], ...] = (ValueError, FileNotFoundErro
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """An ``ArgumentParser`` whose usage errors are one line (exit code 2), not usage + message."""
+    """An ``ArgumentParser`` whose usage errors are one line (exit code 2), not usage + message; an
+    unrecognised option gets the close valid ones (``--epsiodes``: did you mean '--episodes')."""
 
     def error(self, message: str) -> NoReturn:
+        from gantry_env.errors import did_you_mean
+
+        if message.startswith("unrecognized arguments:"):
+            given = [w.split("=", 1)[0] for w in message.split(":", 1)[1].split() if w.startswith("--")]
+            message += did_you_mean(given, [o for o in self._option_string_actions if o.startswith("--")])
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
 
 

@@ -35,6 +35,7 @@ import numpy as np
 from gantry_env.errors import did_you_mean
 from gantry_env.evaluation import evaluate_policy
 from gantry_env.fileio import savefig_atomic, write_atomic, write_json_atomic
+from train import cli
 from train.sb3io import load_sb3_model, software_versions
 
 SEED_SUFFIX = re.compile(r"^(?P<name>.+)_s(?P<seed>\d+)$")  # runs NAME_s0, NAME_s1, ...: one row NAME
@@ -277,7 +278,7 @@ def _save_fig(fig: Any, path: Path) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m train.compare", description=__doc__.split("\n")[0])
+    p = cli.parser("python -m train.compare", __doc__)
     p.add_argument("--runs", default="runs", help="folder of run directories (each with policy.zip + policy.json)")
     p.add_argument("--only", nargs="*", default=None, help="run names to include (default: all)")
     p.add_argument("--episodes", type=int, default=200)

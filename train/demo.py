@@ -13,7 +13,6 @@ The full comparison of every committed policy is its own command: ``python -m tr
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
 from dataclasses import dataclass
@@ -167,7 +166,9 @@ def video(tasks: list[DemoTask], path: Path, steps: int, root: Path = ROOT) -> s
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    from train import cli
+
+    ap = cli.parser("python -m train.demo", __doc__)
     ap.add_argument("--out", type=Path, default=Path("outputs"), help="output directory (default: outputs)")
     ap.add_argument("--episodes", type=int, default=None, help=f"episodes per policy and task (default: {EPISODES})")
     ap.add_argument("--quick", action="store_true", help=f"{QUICK_EPISODES} episodes each, a shorter video")
