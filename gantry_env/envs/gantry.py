@@ -17,7 +17,14 @@ from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 from gantry_env.envs.cameras import DEFAULT_IMAGE_SIZE, CameraObserver, check_cameras, image_spaces
 from gantry_env.envs.randomization import DomainRandomizer, check_randomize
 from gantry_env.envs.rendering import fit_to_frame
-from gantry_env.envs.robot import ACTION_SIZES, DEFAULT_CONTROL_TYPE, WORLD_BOUND, GantryRobot, check_version
+from gantry_env.envs.robot import (
+    ACTION_SIZES,
+    DEFAULT_CONTROL_TYPE,
+    WORLD_BOUND,
+    GantryRobot,
+    check_version,
+    checked_actions,
+)
 from gantry_env.envs.scene import scene_spec
 from gantry_env.envs.sim import GantrySim
 from gantry_env.envs.tasks import Task, task_class
@@ -235,14 +242,7 @@ class GantryEnv(MujocoEnv):
     # two on its main thread): the same code whether one env steps or many.
     def command(self, action: Any) -> None:
         """Check ``action`` (a bad one raises and changes nothing) and set the servo targets' ramp."""
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != self.action_space.shape:
-            raise GantryValueError(
-                f"action must have shape {self.action_space.shape} for control_type={self.control_type!r}; "
-                f"got shape {a.shape}"
-            )
-        if not np.isfinite(a).all():
-            raise GantryValueError(f"action must be finite; got NaN or inf in {a.tolist()}")
+        a = checked_actions(action, self.action_space.shape, self.control_type)
         a = np.minimum(np.maximum(a, -1.0), 1.0)
         if self._delayed:  # randomised latency: this step applies the action of `latency` steps ago
             self._delayed.append(a)

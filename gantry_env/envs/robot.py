@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from gymnasium import spaces
@@ -68,6 +69,23 @@ def check_version(version: int) -> int:
 #: the control type an env, a robot and a scripted policy take when none is given (a task that cannot be
 #: solved with it registers its own first one: ``Task.control_types``)
 DEFAULT_CONTROL_TYPE = "ee"
+
+
+def checked_actions(actions: Any, shape: tuple[int, ...] | None, control_type: str) -> FloatArray:
+    """``actions`` as float64, checked: one action of ``shape`` (n,), or a batch (num_envs, n) of them
+    (the vector env's), every number finite; else a GantryValueError saying what is wrong (the caller
+    changes nothing)."""
+    a = np.asarray(actions, dtype=np.float64)
+    batch = shape is not None and len(shape) == 2
+    if a.shape != shape:
+        what = "actions must have shape {} (num_envs, action size)" if batch else "action must have shape {}"
+        raise GantryValueError(f"{what.format(shape)} for control_type={control_type!r}; got shape {a.shape}")
+    if not np.isfinite(a).all():
+        if batch:
+            bad = sorted({int(i) for i in np.argwhere(~np.isfinite(a))[:, 0]})
+            raise GantryValueError(f"actions must be finite; NaN or inf in the actions of world(s) {bad}")
+        raise GantryValueError(f"action must be finite; got NaN or inf in {a.tolist()}")
+    return a
 
 
 def control_types(version: int = 0) -> tuple[str, ...]:

@@ -39,6 +39,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from gantry_env.envs.gantry import GantryEnv
+from gantry_env.envs.robot import checked_actions
 from gantry_env.errors import GantryValueError
 
 AUTORESET_MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
@@ -173,15 +174,7 @@ class GantryVectorEnv(VectorEnv):
         same_step mode (else None). :meth:`step` and the SB3 adapter are built on it."""
         if not self._has_reset:
             raise GantryValueError("call reset() before step()")
-        a = np.asarray(actions, dtype=np.float64)
-        if a.shape != self.action_space.shape:
-            raise GantryValueError(
-                f"actions must have shape {self.action_space.shape} (num_envs, action size) for "
-                f"control_type={self.control_type!r}; got shape {a.shape}"
-            )
-        if not np.isfinite(a).all():
-            bad = sorted({int(i) for i in np.argwhere(~np.isfinite(a))[:, 0]})
-            raise GantryValueError(f"actions must be finite; NaN or inf in the actions of world(s) {bad}")
+        a = checked_actions(actions, self.action_space.shape, self.control_type)
         # the command law and the outcome of every world on this thread, the physics of all of them on
         # the pool's threads while this one waits: Python running beside the physics threads would
         # hold the GIL they need between their MuJoCo calls (measured: slower than one thread)
