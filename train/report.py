@@ -222,8 +222,8 @@ def envs_table(root: Path = ROOT) -> str:
         threshold = f"{1e3 * task.distance_threshold:g} mm"
         cls = type(task)
         rule = (
-            _task_text(cls.success.__doc__ or "", threshold)
-            if cls.success is not Task.success
+            _task_text(cls.success_of.__doc__ or "", threshold)
+            if cls.success_of is not Task.success_of
             else f"`achieved_goal` within {threshold} of `desired_goal`"
         )
         cts = control_types_of(eid)
