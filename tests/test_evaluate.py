@@ -418,10 +418,11 @@ VIDEO_SIZE, VIDEO_SEED = (64, 48), 5  # [px] (width, height); the first episode'
 
 @pytest.fixture(scope="module")
 def reset_frames() -> dict[str, np.ndarray]:
-    """PNP after reset(seed=VIDEO_SEED) seen from each camera, rendered with MuJoCo's own renderer."""
+    """PNP after reset(seed=VIDEO_SEED) seen from each camera, rendered with MuJoCo's own renderer (on the
+    model of an env of the video's frame size: its shadows and reflections are sized to the frame)."""
     import mujoco
 
-    env = gym.make(PNP)
+    env = gym.make(PNP, width=VIDEO_SIZE[0], height=VIDEO_SIZE[1])
     env.reset(seed=VIDEO_SEED)
     u = env.unwrapped
     frames = {}
@@ -440,7 +441,12 @@ def assert_seen_from(video: str | Path, camera: str, reset_frames: dict[str, np.
 
     first = np.asarray(imageio.mimread(video)[0][..., :3], dtype=np.float64)
     assert first.shape == reset_frames[camera].shape
-    err = {c: float(np.abs(first - f).mean()) for c, f in reset_frames.items()}  # mean |difference|, of 255
+
+    def blocks(img: np.ndarray) -> np.ndarray:  # 4 x 4 pixel means: the codec's losses are finer than that
+        h, w = img.shape[0] // 4 * 4, img.shape[1] // 4 * 4
+        return img[:h, :w].reshape(h // 4, 4, w // 4, 4, 3).mean(axis=(1, 3))
+
+    err = {c: float(np.abs(blocks(first) - blocks(f)).mean()) for c, f in reset_frames.items()}  # of 255
     assert all(err[camera] < 0.3 * e for c, e in err.items() if c != camera), (camera, err)
 
 
