@@ -218,7 +218,7 @@ ONE_RUN = [(f, r) for f, r in R.learned_rows() if r.get("n_seeds", 1) == 1]
 
 @pytest.mark.parametrize(("folder", "row"), ONE_RUN, ids=[f"{f}-{r['policy']}" for f, r in ONE_RUN])
 def test_a_one_run_rows_env_steps_are_its_policy_json(folder: str, row: dict[str, Any]) -> None:
-    meta = META[row["policy"]]
+    meta = META[R.runs_of(row)[0]]  # the run (a one-seed row NAME is the run NAME_s0)
     assert (row["train_env_steps"], row["teacher_env_steps"]) == (meta["env_steps_used"], meta["teacher_env_steps"])
 
 

@@ -163,7 +163,8 @@ def kept_policies(root: Path = ROOT) -> list[str]:
         if not learned or any(r.get("n_seeds", 1) > 1 for r in learned):
             continue
         for env_id in dict.fromkeys(r["env_id"] for r in learned):
-            kept.append(max((r for r in learned if r["env_id"] == env_id), key=lambda r: r["success_rate"])["policy"])
+            best = max((r for r in learned if r["env_id"] == env_id), key=lambda r: r["success_rate"])
+            kept.append(runs_of(best)[0])  # a run's name (a one-seed row NAME is the run NAME_s0)
     rate = {name: r["success_rate"] for _, r in learned_rows(root) for name in [r["policy"], *runs_of(r)]}
     return sorted({name for name in kept if rate.get(name, 0.0) > 0.0})
 
