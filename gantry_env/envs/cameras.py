@@ -74,26 +74,20 @@ class CameraObserver:
             self.renderer = mujoco.Renderer(model, h, w)
         finally:
             model.vis.quality.offsamples = samples
-        self.depth_renderer: mujoco.Renderer | None = None
-        if depth:
-            self.depth_renderer = mujoco.Renderer(model, h, w)
-            self.depth_renderer.enable_depth_rendering()
+        for flag in _LEAN_OFF:  # the scene's flags stay as set across update_scene
+            self.renderer.scene.flags[flag] = 0
 
     def observe(self, data: mujoco.MjData) -> dict[str, np.ndarray]:
         out: dict[str, np.ndarray] = {}
+        r = self.renderer
         for cam in self.cameras:
-            r = self.renderer
             r.update_scene(data, cam)
-            for flag in _LEAN_OFF:
-                r.scene.flags[flag] = 0
             out[f"image_{cam}"] = r.render().copy()
-            if self.depth_renderer is not None:
-                self.depth_renderer.update_scene(data, cam)
-                d = self.depth_renderer.render()
-                out[f"depth_{cam}"] = np.minimum(d, MAX_DEPTH).astype(np.float32)[..., None]
+            if self.depth:  # the same scene, drawn again as depth
+                r.enable_depth_rendering()
+                out[f"depth_{cam}"] = np.minimum(r.render(), MAX_DEPTH).astype(np.float32)[..., None]
+                r.disable_depth_rendering()
         return out
 
     def close(self) -> None:
         self.renderer.close()
-        if self.depth_renderer is not None:
-            self.depth_renderer.close()

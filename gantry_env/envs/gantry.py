@@ -168,16 +168,9 @@ class GantryEnv(MujocoEnv):
         self.metadata = {"render_modes": RENDER_MODES, "render_fps": int(round(1.0 / (C.TIMESTEP * frame_skip)))}
         low, high = self.obs_layout.low, self.obs_layout.high
         goal = spaces.Box(-WORLD_BOUND, WORLD_BOUND, shape=(self.task.goal_size,), dtype=np.float64)
-        if isinstance(obs_cameras, str) or not isinstance(obs_cameras, Sequence):
-            raise GantryValueError(f"obs_cameras must be a sequence of camera names; got {obs_cameras!r}")
         observation_space = spaces.Dict(
-            {
-                "observation": spaces.Box(low, high, dtype=np.float64),
-                "achieved_goal": goal,
-                "desired_goal": goal,
-                **image_spaces(tuple(obs_cameras), (64, 64), bool(obs_depth)),  # sized below, once checked
-            }
-        )
+            observation=spaces.Box(low, high, dtype=np.float64), achieved_goal=goal, desired_goal=goal
+        )  # the camera images join it once the model, with its cameras, is compiled
         MujocoEnv.__init__(
             self,
             str(assets_dir() / SCENE_FILES[self.version]),  # the task adds its objects: _initialize_simulation
@@ -193,11 +186,13 @@ class GantryEnv(MujocoEnv):
             visual_options=visual_options,
         )
         cams, image_size = check_cameras(self.model, obs_cameras, obs_image_size, obs_depth)
-        self.observation_space = spaces.Dict(
-            {**observation_space.spaces, **image_spaces(cams, image_size, obs_depth)}  # type: ignore[dict-item]
-        )
         #: renders the camera observations (None: no obs_cameras)
-        self.camera_observer = CameraObserver(self.model, cams, image_size, obs_depth) if cams else None
+        self.camera_observer: CameraObserver | None = None
+        if cams:
+            self.observation_space = spaces.Dict(
+                {**observation_space.spaces, **image_spaces(cams, image_size, obs_depth)}  # type: ignore[dict-item]
+            )
+            self.camera_observer = CameraObserver(self.model, cams, image_size, obs_depth)
         self.sim = GantrySim(self.model, self.data)
         self.robot = GantryRobot(self.sim, control_type, self.version)
         self.task.bind(self.sim)
