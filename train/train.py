@@ -236,7 +236,6 @@ def make_callbacks(run: Run) -> list[Any]:
             for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
                 if done and cur.record(float(info.get("is_success", 0.0))):
                     cur.apply(self.training_env)
-                    run.state["curriculum_stage"] = cur.stage
                     print(f"[curriculum] stage {cur.stage} at {self.num_timesteps} env steps", flush=True)
             return True
 
@@ -442,6 +441,7 @@ class Run:
                 "phase": phase,
                 "num_timesteps": steps,
                 "wall_s": self.wall(),
+                **({"curriculum_stage": self.curriculum.stage} if self.curriculum is not None else {}),
                 **state,
             }
         )
@@ -619,7 +619,6 @@ class Run:
                 self.curriculum.check(env)
             except CurriculumError as e:
                 raise TrainError(f"{self.args.env}: {e}") from None
-            self.state["curriculum_stage"] = self.curriculum.stage
         off_policy = self.args.algo in ("sac", "tqc")
         if self.args.resume:
             model, _ = load_sb3_model(self.ckpt_dir / self.state["model"], self.args.algo, env=env)
