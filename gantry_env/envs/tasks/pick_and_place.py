@@ -34,7 +34,8 @@ GOAL_LOW = np.array([*FLOOR_LOW, H])
 GOAL_HIGH = np.array([*FLOOR_HIGH, AIR_HEIGHT[1]])
 LIFT_HEIGHT = 0.05  # [m] lift that earns the full lift term
 #: the registered reset distribution (env arguments ``object_region``, ``goal_separation``,
-#: ``air_goal_probability`` change it, e.g. for a curriculum; see :meth:`PickAndPlace.set_reset_distribution`)
+#: ``air_goal_probability``, ``object_yaw_range`` change it, e.g. for a curriculum; see
+#: :meth:`PickAndPlace.set_reset_distribution`)
 DEFAULT_DISTRIBUTION: dict[str, Any] = {
     "object_region": (tuple(FLOOR_LOW), tuple(FLOOR_HIGH)),
     "goal_separation": (MIN_SEPARATION, math.inf),
@@ -235,6 +236,14 @@ class ScriptedPickAndPlace(ScriptedPolicy):
 
 
 # --- the task ------------------------------------------------------------------------------------
+def _pair(value: Any) -> tuple[float, ...]:
+    """``value``'s numbers as floats (a pair when it is one), or () when it is no sequence of numbers."""
+    try:
+        return tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        return ()
+
+
 def check_distribution(
     object_region: Any = None,
     goal_separation: Any = None,
@@ -262,10 +271,7 @@ def check_distribution(
             )
         out["object_region"] = (tuple(region[0].tolist()), tuple(region[1].tolist()))
     if goal_separation is not None:
-        try:
-            sep = tuple(float(v) for v in goal_separation)
-        except (TypeError, ValueError):
-            sep = ()
+        sep = _pair(goal_separation)
         if len(sep) != 2 or math.isnan(sep[0]) or math.isnan(sep[1]) or not (0.0 <= sep[0] < sep[1]):
             raise GantryValueError(
                 "goal_separation must be (min, max) [m], 0 <= min < max (max may be inf), the box-to-goal "
@@ -281,10 +287,7 @@ def check_distribution(
             raise GantryValueError(f"air_goal_probability must be a number in [0, 1]; got {air_goal_probability!r}")
         out["air_goal_probability"] = prob
     if object_yaw_range is not None:
-        try:
-            yaws = tuple(float(v) for v in object_yaw_range)
-        except (TypeError, ValueError):
-            yaws = ()
+        yaws = _pair(object_yaw_range)
         if len(yaws) != 2 or not (-math.pi <= yaws[0] <= yaws[1] <= math.pi):
             raise GantryValueError(
                 "object_yaw_range must be (low, high) [rad], -pi <= low <= high <= pi, the box's yaw drawn "
