@@ -132,6 +132,8 @@ def test_default_reset_distribution_is_the_registered_one() -> None:
         ({"goal_separation": (0.1,)}, "goal_separation must be"),
         ({"air_goal_probability": 1.5}, "in [0, 1]"),
         ({"air_goal_probability": True}, "in [0, 1]"),
+        ({"held_start_probability": -0.1}, "held_start_probability must be a number in [0, 1]"),
+        ({"held_start_probability": "half"}, "held_start_probability must be"),
     ],
 )
 def test_bad_reset_distribution_raises_and_changes_nothing(kwargs: dict[str, object], message: str) -> None:
@@ -157,6 +159,37 @@ def test_set_reset_distribution_acts_at_the_next_reset_and_none_restores() -> No
         reach.unwrapped.set_reset_distribution(goal_separation=(0.1, 0.2))
 
 
+def test_held_start_puts_the_box_in_the_closed_gripper_and_the_expert_finishes_from_it() -> None:
+    from gantry_env.policies.scripted import make_scripted_policy
+
+    env = gymnasium.make("GantryPickAndPlace-v2", held_start_probability=1.0, goal_separation=(0.2, 0.6))
+    u = env.unwrapped
+    policy = make_scripted_policy(env)
+    places = []
+    for seed in range(6):
+        obs, info = env.reset(seed=seed)
+        assert info["grasped"] == 1.0 and not info["is_success"]
+        box = obs["achieved_goal"]
+        np.testing.assert_allclose(box, u.sim.data.site_xpos[u.sim.site_tcp], atol=2e-3)  # between the pads
+        assert box[2] > pnp.H + 0.05  # lifted, at the arm's home height
+        places.append(box[:2])
+        for _ in range(5):  # holding still, it stays held
+            obs, _, _, _, info = env.step(u.robot.hold_action())
+        assert info["grasped"] == 1.0 and abs(obs["achieved_goal"][2] - box[2]) < 1e-3
+        for _ in range(120):
+            obs, _, _, _, info = env.step(policy.action(obs))
+            if info["is_success"]:
+                break
+        assert info["is_success"], seed
+    assert np.ptp(np.array(places), axis=0).min() > 0.2  # over the drawn places, not one spot
+
+
+def test_held_start_fraction_follows_its_probability() -> None:
+    env = gymnasium.make("GantryPickAndPlace-v2", held_start_probability=0.5)
+    held = [env.reset(seed=seed)[1]["grasped"] for seed in range(200)]
+    assert 0.38 < np.mean(held) < 0.62  # binomial(200, 0.5): 4 standard deviations either side
+
+
 def test_registered_reset_is_never_already_a_success() -> None:
     boxes, goals = _resets(300)
     assert np.linalg.norm(goals - boxes, axis=1).min() > 0.05
@@ -175,8 +208,9 @@ def test_curriculum_advances_on_the_success_rate_of_its_window() -> None:
     assert not any(cur.record(1.0) for _ in range(10))  # the registered distribution is the last
 
 
-def test_named_curriculum_ends_on_the_registered_distribution() -> None:
-    cur = Curriculum("pick_and_place")
+@pytest.mark.parametrize("name", ["pick_and_place", "pick_and_place_held"])
+def test_named_curriculum_ends_on_the_registered_distribution(name: str) -> None:
+    cur = Curriculum(name)
     assert cur.stages[-1] == {} and len(cur.stages) >= 2
     env = gymnasium.make("GantryPickAndPlace-v2")
     for stage in cur.stages:  # every stage is one the env takes

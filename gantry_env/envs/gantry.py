@@ -96,7 +96,8 @@ class GantryEnv(MujocoEnv):
     The ``home`` keyframe (gantry centred, arm bent, gripper down and open); goal (and box) drawn from
     ``self.np_random`` only, or given with ``reset(options={"goal": xyz, "object": xyz})`` (v1 also
     ``"object_yaw"``). Pick-and-place's distribution takes the arguments ``object_region``,
-    ``goal_separation``, ``air_goal_probability`` and ``object_yaw_range`` (defaults: the registered
+    ``goal_separation``, ``air_goal_probability``, ``object_yaw_range`` and ``held_start_probability``
+    (the share of episodes starting with the box in the closed gripper; defaults: the registered
     distribution), and
     :meth:`set_reset_distribution` changes it between episodes (a curriculum).
 

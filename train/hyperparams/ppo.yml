@@ -68,7 +68,7 @@ GantryPickAndPlaceDense-v2: &pnp2
   batch_size: 512
   gamma: 0.99
   policy_kwargs: {net_arch: [256, 256, 256]}
-  curriculum: pick_and_place  # train/curriculum.py
+  curriculum: pick_and_place_held  # train/curriculum.py
 
 GantryPickAndPlace-v2:
   <<: *pnp2

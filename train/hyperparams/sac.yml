@@ -120,7 +120,7 @@ GantryPickAndPlace-v2: &pnp2
   train_freq: 1
   gradient_steps: 2
   policy_kwargs: {net_arch: [256, 256]}
-  curriculum: pick_and_place  # train/curriculum.py
+  curriculum: pick_and_place_held  # train/curriculum.py
   # --teacher dagger: v0's pick-and-place recipe, the teacher's gates widened as for the stack (a
   # student's yaw error straddles the expert's 0.03 rad gate); run it with the box_yaw features
   teacher: {demo_episodes: 200, hold_steps: 100, bc_updates: 6000, dagger_iterations: 14, dagger_episodes: 100,

@@ -52,7 +52,7 @@ GantryPickAndPlace-v2: &pnp2
   gradient_steps: 2
   top_quantiles_to_drop_per_net: 2
   policy_kwargs: {net_arch: [256, 256], n_critics: 2, n_quantiles: 25}
-  curriculum: pick_and_place  # train/curriculum.py
+  curriculum: pick_and_place_held  # train/curriculum.py
 
 GantryPickAndPlaceDense-v2:
   <<: *pnp2

@@ -34,14 +34,18 @@ GOAL_LOW = np.array([*FLOOR_LOW, H])
 GOAL_HIGH = np.array([*FLOOR_HIGH, AIR_HEIGHT[1]])
 LIFT_HEIGHT = 0.05  # [m] lift that earns the full lift term
 #: the registered reset distribution (env arguments ``object_region``, ``goal_separation``,
-#: ``air_goal_probability``, ``object_yaw_range`` change it, e.g. for a curriculum; see
-#: :meth:`PickAndPlace.set_reset_distribution`)
+#: ``air_goal_probability``, ``object_yaw_range``, ``held_start_probability`` change it, e.g. for a
+#: curriculum; see :meth:`PickAndPlace.set_reset_distribution`)
 DEFAULT_DISTRIBUTION: dict[str, Any] = {
     "object_region": (tuple(FLOOR_LOW), tuple(FLOOR_HIGH)),
     "goal_separation": (MIN_SEPARATION, math.inf),
     "air_goal_probability": AIR_GOAL_PROBABILITY,
     "object_yaw_range": (-math.pi, math.pi),  # v1 and later (v0's boxes lie at yaw 0)
+    # the fraction of resets whose box starts held: in the closed gripper at the home height, the
+    # gantry over the drawn place (the HER paper's start for pick-and-place; no registered id uses it)
+    "held_start_probability": 0.0,
 }
+HELD_SETTLE_STEPS = 2 * C.FRAME_SKIP  # physics steps a held start settles for (the pads' squeeze)
 # v2's staged dense reward: the distance scales [m] of the reach and place stages (see closeness)
 REACH_SCALE = 0.1
 PLACE_SCALE = 0.2
@@ -249,6 +253,7 @@ def check_distribution(
     goal_separation: Any = None,
     air_goal_probability: Any = None,
     object_yaw_range: Any = None,
+    held_start_probability: Any = None,
 ) -> dict[str, Any]:
     """The reset distribution's arguments checked (None: the registered value); a GantryValueError says
     what was wrong and what is valid."""
@@ -278,14 +283,17 @@ def check_distribution(
                 f"distance in the floor plane; got {goal_separation!r}"
             )
         out["goal_separation"] = sep
-    if air_goal_probability is not None:
+    for key, value in (("air_goal_probability", air_goal_probability),
+                       ("held_start_probability", held_start_probability)):  # fmt: skip
+        if value is None:
+            continue
         try:
-            prob = float(air_goal_probability)
+            prob = float(value)
         except (TypeError, ValueError):
             prob = math.nan
-        if isinstance(air_goal_probability, bool) or not (0.0 <= prob <= 1.0):
-            raise GantryValueError(f"air_goal_probability must be a number in [0, 1]; got {air_goal_probability!r}")
-        out["air_goal_probability"] = prob
+        if isinstance(value, bool) or not (0.0 <= prob <= 1.0):
+            raise GantryValueError(f"{key} must be a number in [0, 1]; got {value!r}")
+        out[key] = prob
     if object_yaw_range is not None:
         yaws = _pair(object_yaw_range)
         if len(yaws) != 2 or not (-math.pi <= yaws[0] <= yaws[1] <= math.pi):
@@ -329,10 +337,13 @@ class PickAndPlace(Task):
         goal_separation: Any = None,
         air_goal_probability: Any = None,
         object_yaw_range: Any = None,
+        held_start_probability: Any = None,
         **weights: float,
     ) -> None:
         super().__init__(reward_type, distance_threshold, version, **weights)
-        self.distribution = self._checked(object_region, goal_separation, air_goal_probability, object_yaw_range)
+        self.distribution = self._checked(
+            object_region, goal_separation, air_goal_probability, object_yaw_range, held_start_probability
+        )
         if self.version >= 1:  # v1: boxes lie at any yaw
             self.option_keys = ("goal", "object", "object_yaw")
 
@@ -342,10 +353,13 @@ class PickAndPlace(Task):
         goal_separation: Any = None,
         air_goal_probability: Any = None,
         object_yaw_range: Any = None,
+        held_start_probability: Any = None,
     ) -> dict[str, Any]:
         """Draw the next resets' box and goal from this distribution (None: the registered value of that
         argument); checked first, a bad argument changes nothing. Returns the distribution now in force."""
-        self.distribution = self._checked(object_region, goal_separation, air_goal_probability, object_yaw_range)
+        self.distribution = self._checked(
+            object_region, goal_separation, air_goal_probability, object_yaw_range, held_start_probability
+        )
         return dict(self.distribution)
 
     def _checked(self, *args: Any) -> dict[str, Any]:
@@ -390,11 +404,30 @@ class PickAndPlace(Task):
             z = np_random.uniform(*AIR_HEIGHT) if np_random.uniform() < dist["air_goal_probability"] else H
             goal = np.array([*xy, z])
         self.goal = goal
-        if yaw is None:
+        p_held = dist["held_start_probability"]
+        if p_held > 0.0 and np_random.uniform() < p_held:  # no draw at 0: the registered ids' streams
+            self._start_held(obj[:2])
+        elif yaw is None:
             self.sim.set_object_pose(obj)  # v0: at yaw 0
         else:
             self.sim.set_object_pose(obj, quat_from_yaw(yaw))
         self.sim.set_target_marker(goal)
+
+    def _start_held(self, xy: FloatArray) -> None:
+        """The gantry over ``xy`` (the arm at home), the box between the closed pads, lined up with them;
+        then HELD_SETTLE_STEPS of physics so that the pads squeeze it."""
+        sim = self.sim
+        q = sim.q.copy()
+        T, _ = sim.tcp_pose_and_jacobian(q)
+        q[:2] += xy - T[:2, 3]  # the gantry's axes move the tcp in x and y, nothing else
+        q[:2] = np.clip(q[:2], C.Q_LOWER[:2], C.Q_UPPER[:2])
+        sim.data.qpos[sim.qpos_adr] = q
+        sim.set_q_ref(q)
+        T, _ = sim.tcp_pose_and_jacobian(q)
+        sim.set_object_pose(T[:3, 3], quat_from_yaw(gripper_yaw(T[:3, :3])))
+        sim.data.qpos[sim.finger_qpos_adr] = H  # each pad on a face of the box
+        sim.set_gripper_ref(C.FINGER_RANGE[0])  # closing: the servo squeezes
+        mujoco.mj_step(sim.model, sim.data, nstep=HELD_SETTLE_STEPS)
 
     @staticmethod
     def _draw_goal_xy(np_random: np.random.Generator, box_xy: FloatArray, low: float, high: float) -> FloatArray:
