@@ -1,9 +1,17 @@
-"""The summary that every 1,000-episode scripted-expert test prints and asserts (``-m slow``).
+"""The slow suite's one bar and case list (``-m slow``): seeded expert runs and what they must show.
 
+``SLOW_EPISODES`` seeded episodes per case, and the bar every slow expert run asserts: the lower end
+of the success rate's 95 % Wilson interval (:func:`gantry_env.evaluation.wilson_interval`, the one
+the evaluation reports) at least ``SLOW_MIN_LOWER_BOUND``, i.e. success >= 98 % at 95 % confidence;
+over 300 episodes that is at most one failure (300 of 300: 0.987; 299: 0.981; 298: 0.976).
 ``check_expert_runs(label, results, limit, what)`` takes each episode's (success at the end, first
-successful step or None, counted contacts) as the task files' ``run_expert`` returns them, prints the
-rate, the longest time to success and the contacts, and asserts the issue's bar (at least 99 %
-success; the failed seeds in the message) and, where ``max_contacts`` is given, the contact count.
+successful step or None, counted contacts) as the task files' ``run_expert`` returns them, prints
+the rate, the longest time to success and the contacts, and asserts the bar and, where
+``max_contacts`` is given, the contact count.
+
+``SPARSE_CASES``: the slow expert runs skip the Dense ids, whose episodes under a policy that reads
+only the observation are their sparse twin's step for step (``DENSE_TWINS``; the default suite's
+``test_dense_id_runs_its_sparse_twins_episode`` holds it), so a Dense run would repeat its twin's.
 """
 
 from __future__ import annotations
@@ -12,8 +20,34 @@ from collections.abc import Sequence
 
 import numpy as np
 
-SLOW_EPISODES = 1000
-SLOW_MIN_SUCCESS = 0.99
+import gantry_env
+from gantry_env.evaluation import wilson_interval
+from gantry_env.registration import ENV_SPECS, control_types_of
+
+SLOW_EPISODES = 300
+SLOW_MIN_LOWER_BOUND = 0.98
+
+
+def _twin_key(env_id: str) -> tuple[object, ...]:
+    kwargs, _ = ENV_SPECS[env_id]
+    return tuple(sorted((k, str(v)) for k, v in kwargs.items() if k != "reward_type"))
+
+
+_SPARSE_BY_KEY = {_twin_key(i): i for i in gantry_env.ENV_IDS if ENV_SPECS[i][0]["reward_type"] == "sparse"}
+#: Dense id -> the sparse id of the same task, version and arguments
+DENSE_TWINS = {i: _SPARSE_BY_KEY[_twin_key(i)] for i in gantry_env.ENV_IDS if ENV_SPECS[i][0]["reward_type"] == "dense"}
+SPARSE_IDS = tuple(i for i in gantry_env.ENV_IDS if i not in DENSE_TWINS)
+#: (id, control type) of every sparse id
+SPARSE_CASES = [(i, ct) for i in SPARSE_IDS for ct in control_types_of(i)]
+
+
+def check_rate(label: str, successes: int, n: int, failed: Sequence[int] = ()) -> None:
+    """Assert the bar on ``successes`` of ``n`` seeded episodes (``failed``: their seeds, for the message)."""
+    low, high = wilson_interval(successes, n)
+    assert low >= SLOW_MIN_LOWER_BOUND, (
+        f"{label}: {successes} of {n} succeeded, 95 % interval {low:.4f}-{high:.4f}, below "
+        f"{SLOW_MIN_LOWER_BOUND} at its lower end; failed seeds: {list(failed)[:20]}"
+    )
 
 
 def check_expert_runs(
@@ -27,7 +61,6 @@ def check_expert_runs(
         f"\n{label}: success {rate:.4f} over {len(results)} seeded episodes, steps to success "
         f"max {max(steps, default=None)} of {limit}, {what} {contacts}"
     )
-    failed = [seed for seed, r in enumerate(results) if not r[0]]
-    assert rate >= SLOW_MIN_SUCCESS, f"failed seeds: {failed[:20]}"
+    check_rate(label, sum(bool(r[0]) for r in results), len(results), [s for s, r in enumerate(results) if not r[0]])
     if max_contacts is not None:
         assert contacts <= max_contacts, f"{contacts} {what}"

@@ -11,7 +11,9 @@ The actions mix uniform noise with bursts of one saturated action held for many 
 reaches the ends of its travel and the arm its joint limits; episodes are reset at random lengths
 and some start with the box under the gripper (so it gets squeezed, dropped and pushed).
 
-Default suite: 300 steps per case. ``pytest -m slow tests/test_env_fuzz.py``: 100,000 steps per case.
+Default suite: 300 steps per case. ``pytest -m slow tests/test_env_fuzz.py``: 100,000 steps per case of a
+sparse id, 10,000 of a Dense id (the same physics as its sparse twin under the same actions: what
+it adds is the dense reward, finite at every step).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import gymnasium
 import mujoco
 import numpy as np
 import pytest
+from expert_runs import DENSE_TWINS
 
 import gantry_env
 from gantry_env.envs.robot import ROBOT_OBS
@@ -138,5 +141,5 @@ def test_fuzz_short(env_id: str, control_type: str) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize(("env_id", "control_type"), CASES, ids=CASE_IDS)
 def test_fuzz_long(env_id: str, control_type: str) -> None:
-    stats = fuzz(env_id, control_type, n_steps=100_000, seed=1)
+    stats = fuzz(env_id, control_type, n_steps=10_000 if env_id in DENSE_TWINS else 100_000, seed=1)
     print(f"{env_id} {control_type}: {stats}")

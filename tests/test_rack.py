@@ -3,7 +3,8 @@
 The generic suites (checkers, determinism, batched rewards, fuzz, bad input) cover the ids through
 ``gantry_env.ENV_IDS``; this file holds what is the rack's own. Default suite: the rack's geometry and
 collisions, options, the success rule, the dense terms, a seeded handful of scripted episodes per id
-with no contact of the robot with the rack or the frame; ``-m slow``: 1,000 seeded episodes per id.
+with no contact of the robot with the rack or the frame; ``-m slow``: ``SLOW_EPISODES`` seeded episodes
+per sparse id (``expert_runs``: the Dense ids run the same episodes).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
-from expert_runs import SLOW_EPISODES, check_expert_runs
+from expert_runs import SLOW_EPISODES, SPARSE_IDS, check_expert_runs
 
 import gantry_env  # noqa: F401
 from gantry_env.envs.gantry import GantryEnv
@@ -336,8 +337,8 @@ def test_dense_ids_step_the_sparse_ids_episodes(stem: str) -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("control_type", ["ee_pose", "joints"])
-@pytest.mark.parametrize("env_id", IDS)
-def test_expert_1000_episodes(env_id: str, control_type: str) -> None:
+@pytest.mark.parametrize("env_id", [i for i in IDS if i in SPARSE_IDS])
+def test_expert_slow_episodes(env_id: str, control_type: str) -> None:
     env = gym.make(env_id, control_type=control_type)
     results = [run_expert(env, seed) for seed in range(SLOW_EPISODES)]
     check_expert_runs(f"{env_id} {control_type}", results, env.spec.max_episode_steps,

@@ -8,12 +8,11 @@ import gymnasium
 import mujoco
 import numpy as np
 import pytest
+from expert_runs import SLOW_EPISODES, SPARSE_CASES, check_rate
 
-import gantry_env
 from gantry_env.envs.randomization import OBS_NOISE_STD, RANGE_NAMES, RANGES
 from gantry_env.evaluation import evaluate_policy
 from gantry_env.model import constants as C
-from gantry_env.registration import control_types_of
 
 DEFAULTS = {r.name: (r.low, r.high) for r in RANGES}
 
@@ -172,7 +171,7 @@ def test_bad_ranges_raise(randomize: object, match: str) -> None:
         gymnasium.make("GantryPickAndPlace-v1", randomize=randomize)
 
 
-EXPERT_CASES = [(i, ct) for i in gantry_env.ENV_IDS if i.endswith("-v1") for ct in control_types_of(i)]
+EXPERT_CASES = [(i, ct) for i, ct in SPARSE_CASES if i.endswith("-v1")]  # the Dense twins run the same episodes
 
 
 @pytest.mark.parametrize(("env_id", "control_type"), [("GantryPickAndPlace-v1", "ee"), ("GantryStack-v1", "ee_pose")])
@@ -184,9 +183,10 @@ def test_scripted_experts_under_the_default_ranges_handful(env_id: str, control_
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("env_id", "control_type"), EXPERT_CASES)
-def test_scripted_experts_under_the_default_ranges_1000(env_id: str, control_type: str) -> None:
-    """The issue's bar: every scripted expert at least 99 % over 1,000 seeded randomised episodes."""
-    r = evaluate_policy(env_id, "scripted", episodes=1000, seed=0, control_type=control_type,
-                        env_kwargs={"randomize": True}, num_envs=8, num_threads=2)  # fmt: skip
+def test_scripted_experts_under_the_default_ranges_slow(env_id: str, control_type: str) -> None:
+    """Every scripted expert over SLOW_EPISODES seeded randomised episodes, against the slow suite's bar."""
+    r = evaluate_policy(env_id, "scripted", episodes=SLOW_EPISODES, seed=0, control_type=control_type,
+                        env_kwargs={"randomize": True}, num_envs=8, num_threads=1)  # fmt: skip
     print(env_id, control_type, r.success_rate)
-    assert r.success_rate >= 0.99
+    failed = [e.seed for e in r.episode_results if not e.success_end]
+    check_rate(f"{env_id} {control_type} randomised", SLOW_EPISODES - len(failed), SLOW_EPISODES, failed)

@@ -1,8 +1,9 @@
 """The scripted Jacobian-IK policies solve every env, in both control types.
 
 Default suite: a seeded handful of episodes per id and control type, each a success at the end of
-the episode, well inside the episode limit. ``-m slow``: 1,000 seeded episodes per id and control
-type through :func:`gantry_env.evaluation.evaluate_policy`, success at the end >= 99.5 %.
+the episode, well inside the episode limit; a Dense id's expert episode is its sparse twin's step for
+step. ``-m slow``: ``SLOW_EPISODES`` seeded episodes per sparse id and control type through
+:func:`gantry_env.evaluation.evaluate_policy` on the vector env, against the bar of ``expert_runs``.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from typing import NamedTuple
 import gymnasium as gym
 import numpy as np
 import pytest
+from expert_runs import DENSE_TWINS, SLOW_EPISODES, SPARSE_CASES, check_rate
 
 import gantry_env
 from gantry_env.envs.robot import ROBOT_OBS, control_types, gripper_yaw, tcp_rotation
@@ -23,8 +25,6 @@ from gantry_env.registration import control_types_of
 CASES = [(env_id, ct) for env_id in gantry_env.ENV_IDS for ct in control_types_of(env_id)]
 
 SEEDS = range(6)  # per id and control type in the default suite
-SLOW_EPISODES = 1000
-SLOW_MIN_SUCCESS = 0.995
 
 
 def _run_episode(env: gym.Env, policy, seed: int) -> tuple[bool, int | None, float, int]:
@@ -257,12 +257,36 @@ def test_box_is_carried_at_the_carry_height(pnp_episodes: list[PnpEpisode]) -> N
         )
 
 
+DENSE_CASES = [(i, ct) for i in DENSE_TWINS for ct in control_types_of(i)]
+
+
+@pytest.mark.parametrize(("env_id", "control_type"), DENSE_CASES)
+def test_dense_id_runs_its_sparse_twins_episode(env_id: str, control_type: str) -> None:
+    """What lets the slow runs skip the Dense ids: the expert's episode is the same, only the reward differs."""
+    envs = [gym.make(i, control_type=control_type) for i in (env_id, DENSE_TWINS[env_id])]
+    policy = make_scripted_policy(envs[0])
+    obs = [e.reset(seed=7)[0] for e in envs]
+    rewards: list[set[float]] = [set(), set()]
+    for _ in range(envs[0].spec.max_episode_steps):  # type: ignore[union-attr]
+        a = policy(obs[0])
+        steps = [e.step(a) for e in envs]
+        obs = [s[0] for s in steps]
+        for k in obs[0]:
+            np.testing.assert_array_equal(obs[0][k], obs[1][k])
+        assert steps[0][4]["is_success"] == steps[1][4]["is_success"]
+        for k in range(2):
+            rewards[k].add(float(steps[k][1]))
+    assert steps[0][4]["is_success"], env_id  # the twins' episode is a whole one, to its success
+    assert rewards[1] <= {-1.0, 0.0} and len(rewards[0]) > 10  # the sparse twin's reward, and a dense one
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize(("env_id", "control_type"), CASES)
-def test_scripted_policy_1000_episodes(env_id: str, control_type: str) -> None:
+@pytest.mark.parametrize(("env_id", "control_type"), SPARSE_CASES)
+def test_scripted_policy_slow_episodes(env_id: str, control_type: str) -> None:
     from gantry_env.evaluation import evaluate_policy
 
-    r = evaluate_policy(env_id, "scripted", episodes=SLOW_EPISODES, seed=0, control_type=control_type)
+    r = evaluate_policy(env_id, "scripted", episodes=SLOW_EPISODES, seed=0, control_type=control_type,
+                        num_envs=8, num_threads=1)  # fmt: skip
     s = r.steps_to_success
     print(
         f"\n{env_id} {control_type}: success {r.success_rate:.4f} "
@@ -271,4 +295,4 @@ def test_scripted_policy_1000_episodes(env_id: str, control_type: str) -> None:
         f"{r.wall_time_s:.0f} s"
     )
     failed = [e.seed for e in r.episode_results if not e.success_end]
-    assert r.success_rate >= SLOW_MIN_SUCCESS, f"failed seeds: {failed[:20]}"
+    check_rate(f"{env_id} {control_type}", SLOW_EPISODES - len(failed), SLOW_EPISODES, failed)

@@ -2,7 +2,8 @@
 
 The generic suites (checkers, determinism, batched rewards, fuzz, bad input) cover the ids through
 ``gantry_env.ENV_IDS``; this file holds what is the stack's own. Default suite: a seeded handful of
-scripted episodes per control type; ``-m slow``: 1,000 seeded episodes per control type.
+scripted episodes per control type; ``-m slow``: ``SLOW_EPISODES`` seeded episodes per control type and
+number of boxes.
 """
 
 from __future__ import annotations
@@ -340,7 +341,7 @@ def test_expert_places_each_box_on_the_one_below_at_its_yaw() -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("n", stack.N_BOXES)
 @pytest.mark.parametrize("control_type", control_types(1))
-def test_expert_1000_episodes(control_type: str, n: int) -> None:
+def test_expert_slow_episodes(control_type: str, n: int) -> None:
     env = gym.make("GantryStack-v1", control_type=control_type, n_boxes=n)
     results = [run_expert(env, seed) for seed in range(SLOW_EPISODES)]
     check_expert_runs(f"GantryStack-v1 n_boxes={n} {control_type}", results, env.spec.max_episode_steps,
