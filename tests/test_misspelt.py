@@ -78,3 +78,19 @@ def test_a_misspelt_command_line_option(capsys: pytest.CaptureFixture[str]) -> N
         compare.main(["--epsiodes", "3"])
     assert e.value.code == 2
     assert "did you mean '--episodes' for '--epsiodes'" in capsys.readouterr().err
+
+
+def test_train_names_the_close_option_env_id_and_hyperparameter(capsys: pytest.CaptureFixture[str]) -> None:
+    from train import train
+
+    argv = ["--algo", "sac", "--env", "GantryReach-v2", "--timesteps", "1", "--out", "unused", "--eval-freqq", "3"]
+    with pytest.raises(SystemExit) as e:
+        train.main(argv)
+    assert e.value.code == 2
+    assert "did you mean '--eval-freq' for '--eval-freqq'" in capsys.readouterr().err
+    with pytest.raises(train.TrainError, match="did you mean 'GantryReach-v2'"):
+        train.load_hyperparams("sac", "GantryReech-v2")
+    with pytest.raises(train.TrainError, match="did you mean 'gamma' for 'gama'"):
+        train.load_hyperparams("sac", "GantryReach-v2", ["gama=0.9"])
+    with pytest.raises(train.TrainError, match="did you mean 'dagger' for 'dagr'"):
+        train.teacher_mode("dagr")

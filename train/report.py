@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from gantry_env.fileio import write_atomic
+from train import cli
 
 ROOT = Path(__file__).resolve().parents[1]
 BLOCK = re.compile(r"(<!-- generated:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(<!-- /generated:(?P=name) -->)", re.S)
@@ -853,7 +854,7 @@ def stale_pages(root: Path = ROOT, pages: Sequence[Path] | None = None) -> list[
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m train.report", description=__doc__.split("\n")[0])
+    p = cli.parser("python -m train.report", __doc__)
     p.add_argument("--check", action="store_true", help="write nothing; exit 1 if a page is not what it would write")
     args = p.parse_args(argv)
     try:

@@ -43,8 +43,9 @@ import yaml
 
 import gantry_env  # registers the ids (and picks the headless GL backend before mujoco is imported)
 from gantry_env.envs.robot import ROBOT_VERSIONS, control_types
-from gantry_env.errors import GantryError
+from gantry_env.errors import GantryError, did_you_mean
 from gantry_env.fileio import atomic_path, write_json_atomic
+from train import cli
 from train.hyperparams import announce_rollout_budget, entry_for
 from train.sb3io import ALGORITHMS, load_sb3_model, software_versions
 from train.sb3io import algo_class as _sb3_class
@@ -86,7 +87,7 @@ class TrainError(Exception):
 def algo_class(name: str) -> type:
     """The SB3 class of ``--algo name`` (:data:`train.sb3io.ALGORITHMS`)."""
     if name not in ALGORITHMS:
-        raise TrainError(f"unknown --algo {name!r}; valid: {', '.join(ALGORITHMS)}")
+        raise TrainError(f"unknown --algo {name!r}{did_you_mean([name], ALGORITHMS)}; valid: {', '.join(ALGORITHMS)}")
     return _sb3_class(name)
 
 
@@ -95,7 +96,10 @@ def load_hyperparams(
 ) -> dict[str, Any]:
     """The YAML entry for ``env_id`` (with ``--hp`` overrides), checked against the algorithm's signature."""
     if env_id not in gantry_env.ENV_IDS:
-        raise TrainError(f"unknown --env {env_id!r}; valid: {', '.join(gantry_env.ENV_IDS)}")
+        raise TrainError(
+            f"unknown --env {env_id!r}{did_you_mean([env_id], gantry_env.ENV_IDS)}; "
+            f"valid: {', '.join(gantry_env.ENV_IDS)}"
+        )
     cls = algo_class(algo)
     path = path or HP_DIR / f"{algo}.yml"
     if not path.exists():
@@ -116,12 +120,16 @@ def load_hyperparams(
     unknown = sorted(set(hp) - set(valid) - set(SPECIAL_KEYS))
     if unknown:
         raise TrainError(
-            f"{path} [{env_id}]: {cls.__name__} takes no argument(s) {unknown}; valid: {valid} (+ {list(SPECIAL_KEYS)})"
+            f"{path} [{env_id}]: {cls.__name__} takes no argument(s) {unknown}"
+            f"{did_you_mean(unknown, [*valid, *SPECIAL_KEYS])}; valid: {valid} (+ {list(SPECIAL_KEYS)})"
         )
     teacher = hp.get("teacher") or {}
     bad = sorted(set(teacher) - set(TEACHER_DEFAULTS))
     if bad:
-        raise TrainError(f"{path} [{env_id}]: unknown teacher option(s) {bad}; valid: {sorted(TEACHER_DEFAULTS)}")
+        raise TrainError(
+            f"{path} [{env_id}]: unknown teacher option(s) {bad}{did_you_mean(bad, TEACHER_DEFAULTS)}; "
+            f"valid: {sorted(TEACHER_DEFAULTS)}"
+        )
     if algo == "ppo" and "replay_buffer_class" in hp:
         raise TrainError("ppo takes no replay buffer")
     return hp
@@ -154,7 +162,10 @@ def teacher_options(
             raise TrainError(f"--teacher-opt expects KEY=VALUE; got {item!r}")
         key, value = item.split("=", 1)
         if key not in TEACHER_DEFAULTS:
-            raise TrainError(f"unknown --teacher-opt {key!r}; valid: {sorted(TEACHER_DEFAULTS)}")
+            raise TrainError(
+                f"unknown --teacher-opt {key!r}{did_you_mean([key], TEACHER_DEFAULTS)}; "
+                f"valid: {sorted(TEACHER_DEFAULTS)}"
+            )
         cfg[key] = yaml.safe_load(value)
     cfg["gates"] = teacher_gates(env_id, cfg["gates"])
     return cfg
@@ -263,7 +274,7 @@ def teacher_mode(teacher: str) -> tuple[str, str | None]:
         return "dataset", name
     if teacher not in TEACHER_MODES:
         valid = ", ".join((*TEACHER_MODES, DATASET_PREFIX + "NAME"))
-        raise TrainError(f"unknown --teacher {teacher!r}; valid: {valid}")
+        raise TrainError(f"unknown --teacher {teacher!r}{did_you_mean([teacher], TEACHER_MODES)}; valid: {valid}")
     return teacher, None
 
 
@@ -728,7 +739,7 @@ class Run:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m train.train", description=__doc__.split("\n")[0])
+    p = cli.parser("python -m train.train", __doc__)
     p.add_argument("--algo", required=True, help=f"one of {', '.join(ALGORITHMS)}")
     p.add_argument("--env", required=True, help="a gantry env id (gantry_env.ENV_IDS)")
     p.add_argument("--timesteps", type=int, required=True, help="budget: every env step, teacher's included")
