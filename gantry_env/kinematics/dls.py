@@ -22,15 +22,23 @@ The parameters of each user are named here, once. They differ on purpose:
   The controller's numbers would make them converge less often and in more iterations: its constant
   damping slows the last steps, its 5:1 joint weights move the arm more than the solvers' 20:1
   (``benchmarks/ik_benchmark.py`` measures the solvers; docs/performance.md has the numbers).
+
+Both users keep the joints within their ranges the same way, with :func:`dls_step_within_limits`: take
+the step, freeze (inverse weight 0) the joints that a limit stops and take the step again without them.
+Each user names which joints a limit stops (the controller: a joint at a limit that the step pushes
+further out; the solvers: a joint that the step would carry past a limit).
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
 
 __all__ = [
     "CONTROL_DAMPING",
@@ -41,6 +49,7 @@ __all__ = [
     "SOLVER_LOCAL_JOINT_WEIGHT_INV",
     "SOLVER_MAX_DQ",
     "dls_step",
+    "dls_step_within_limits",
 ]
 
 # Both users: orientation rows of the task (Jacobian and error) are scaled by this, so that 1 rad of
@@ -86,3 +95,44 @@ def dls_step(
     if dq0 is not None:
         dq += dq0
     return dq
+
+
+def dls_step_within_limits(
+    J: FloatArray,  # (m, n) task rows of the Jacobian, as for dls_step
+    e: FloatArray,  # (m,) task error, as for dls_step
+    w_inv: FloatArray,  # (n,) inverse joint weights [-]
+    damping: float,  # lambda^2 [m^2], > 0
+    stopped: Callable[[FloatArray], BoolArray] | None,  # dq (n,) -> (n,) joints a limit stops; None: no limits
+    *,
+    dq0: FloatArray | None = None,  # (n,) posture step [m, rad]
+    solves: int = 1,  # most solves of the law, >= 1 (the first one included)
+    max_dq: float | None = None,  # [rad] or [m] largest |dq|_inf: a larger step is scaled down as a whole
+    posture_of_stopped: bool = True,  # False: a stopped joint loses its posture step too (it stays put)
+) -> FloatArray:
+    """The DLS step dq (n,) of :func:`dls_step` with the joints a limit stops left out.
+
+    Solves the law, scales the step down to ``max_dq`` if given, and asks ``stopped(dq)`` which joints
+    a limit stops. Those still free are frozen (inverse weight 0; with ``posture_of_stopped=False``
+    their posture step is dropped as well) and the law solved again, at most ``solves`` times in all.
+    The last step is returned, even if ``stopped`` still names joints in it.
+    """
+    for solve in range(1, solves + 1):
+        dq = dls_step(J, e, w_inv, damping, dq0)
+        if max_dq is not None:
+            _cap(dq, max_dq)
+        if stopped is None or solve == solves:
+            break
+        newly = stopped(dq) & (w_inv > 0.0)
+        if not newly.any():
+            break
+        w_inv = w_inv * ~newly
+        if dq0 is not None and not posture_of_stopped:
+            dq0 = np.where(newly, 0.0, dq0)
+    return dq
+
+
+def _cap(dq: FloatArray, max_dq: float) -> None:
+    """Scale ``dq`` (in place) down so that its largest entry is ``max_dq`` in magnitude, if it is larger."""
+    big = float(np.abs(dq).max())
+    if big > max_dq:
+        dq *= max_dq / big

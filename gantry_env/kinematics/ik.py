@@ -50,7 +50,9 @@ What is here
   are frozen.
 
 Every Jacobian step above is the one damped-least-squares law of :mod:`gantry_env.kinematics.dls`,
-with the parameters named there; rotations come from :mod:`gantry_env.rotations`.
+with the parameters named there, and keeps the joints within their ranges the one way named there
+(:func:`gantry_env.kinematics.dls.dls_step_within_limits`: the joints a limit stops are frozen and the
+step solved again); rotations come from :mod:`gantry_env.rotations`.
 
 Every solver checks its final answer with :mod:`gantry_env.kinematics` (``arm_fk`` / ``fk``):
 ``IKResult.converged`` is true only if the position error is at most ``tol_pos``, the rotation error
@@ -60,6 +62,7 @@ at most ``tol_rot`` and ``q`` is within the joint ranges.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -68,8 +71,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from gantry_env import rotations as so3
 from gantry_env.errors import GantryValueError
-from gantry_env.kinematics import dls
-from gantry_env.kinematics import forward as K
+from gantry_env.kinematics import dls, forward
 from gantry_env.model.constants import (
     ARM_BASE_HEIGHT,
     ARM_LOWER,
@@ -84,6 +86,8 @@ from gantry_env.model.constants import (
 from gantry_env.rotations import rotation_error, rotation_error_components, rotation_error_vector
 
 FloatArray = NDArray[np.float64]
+#: q -> (p_ee (3,), R_ee (3, 3), J_ee (6, n)): the solved point's pose and Jacobian (see _dls_iterate)
+_PoseJacobian = Callable[[FloatArray], tuple[FloatArray, FloatArray, FloatArray]]
 
 __all__ = [
     "differential_ik_step",
@@ -304,33 +308,63 @@ def arm_ik_analytic(target: ArrayLike, q_ref: ArrayLike | None = None) -> FloatA
 # ----------------------------------------------------------------------------------------------
 # Jacobian iterations (shared by the arm and the gantry)
 # ----------------------------------------------------------------------------------------------
-def _arm_pose_jac(q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    T = K.arm_fk(q)
-    return T[:3, 3], T[:3, :3], K.arm_jacobian(q)
+# "ee" below is the point a solver places: frame 6 in frame 0 for the arm, the tcp in the world for
+# the gantry.
+_ROW_SCALE = np.array([1.0, 1.0, 1.0, dls.ROT_WEIGHT, dls.ROT_WEIGHT, dls.ROT_WEIGHT])[:, None]  # (6, 1)
+
+
+def _arm_pose_jac(q_arm: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Frame 6 in frame 0 at the arm's q (6,): position (3,), rotation (3, 3), Jacobian J_0_6 (6, 6)."""
+    T_0_6 = forward.arm_fk(q_arm)
+    return T_0_6[:3, 3], T_0_6[:3, :3], forward.arm_jacobian(q_arm)
 
 
 def _gantry_pose_jac(q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    T, J = K.fk_and_jacobian(q)
-    return T[:3, 3], T[:3, :3], J
+    """The tcp in the world at q (8,): position (3,), rotation (3, 3), world Jacobian J_tcp (6, 8)."""
+    T_world_tcp, J_tcp = forward.fk_and_jacobian(q)
+    return T_world_tcp[:3, 3], T_world_tcp[:3, :3], J_tcp
+
+
+def _task_rows(J_ee: FloatArray) -> FloatArray:
+    """The Jacobian (6, n) in the task's units: its orientation rows scaled by ``dls.ROT_WEIGHT``."""
+    return J_ee * _ROW_SCALE
 
 
 def _task(
-    p: FloatArray, R: FloatArray, J: FloatArray, p_t: FloatArray, R_t: FloatArray | None
+    p_ee: FloatArray, R_ee: FloatArray, J_ee: FloatArray, p_t: FloatArray, R_t: FloatArray | None
 ) -> tuple[FloatArray, FloatArray, float, float]:
-    """Weighted task error e and Jacobian rows Jt for the current pose, plus (pos, rot) errors."""
-    e_p = p_t - p
+    """Weighted task error e and Jacobian rows J_task for the current pose, plus (pos, rot) errors."""
+    e_p = p_t - p_ee
     pos = float(np.linalg.norm(e_p))
     if R_t is None:
-        return e_p, J[:3], pos, 0.0
-    w, rot = so3.log(R_t @ R.T)
-    e = np.concatenate((e_p, dls.ROT_WEIGHT * w))
-    Jt = J.copy()
-    Jt[3:] *= dls.ROT_WEIGHT
-    return e, Jt, pos, rot
+        return e_p, J_ee[:3], pos, 0.0
+    w, rot = so3.log(R_t @ R_ee.T)
+    return np.concatenate((e_p, dls.ROT_WEIGHT * w)), _task_rows(J_ee), pos, rot
+
+
+def _solver_step(
+    q: FloatArray, lo: FloatArray, hi: FloatArray, J_task: FloatArray, e: FloatArray, w_inv: FloatArray,
+    dq0: FloatArray | None,
+) -> FloatArray:  # fmt: skip
+    """One solver step dq from q: the DLS law with Levenberg-Marquardt damping.
+
+    Damping ``lambda^2 = SOLVER_DAMPING + |e|^2`` (large far away, small near the goal), |dq|_inf capped
+    at ``SOLVER_MAX_DQ``; a joint that the step would carry past [lo, hi] is frozen and the step solved
+    again (3 solves at most).
+    """
+
+    def past_a_limit(dq: FloatArray) -> NDArray[np.bool_]:
+        q_new = q + dq
+        return (q_new < lo) | (q_new > hi)
+
+    damping = dls.SOLVER_DAMPING + float(e @ e)
+    return dls.dls_step_within_limits(
+        J_task, e, w_inv, damping, past_a_limit, dq0=dq0, solves=3, max_dq=dls.SOLVER_MAX_DQ
+    )
 
 
 def _dls_iterate(
-    pose_jac,  # noqa: ANN001  q -> (p (3,), R (3, 3), J (6, n))
+    pose_jac: _PoseJacobian,
     q: FloatArray,
     lo: FloatArray,
     hi: FloatArray,
@@ -346,21 +380,19 @@ def _dls_iterate(
 ) -> tuple[FloatArray, int]:
     """Damped-least-squares iterations from q (clamped to [lo, hi]); returns (q, iterations).
 
-    Each iteration is one step of the DLS law (:func:`gantry_env.kinematics.dls.dls_step`) with
-    Levenberg-Marquardt damping ``lambda^2 = SOLVER_DAMPING + |e|^2`` (large far away, small near the
-    goal), |dq|_inf capped at ``SOLVER_MAX_DQ``; joints that the step would push past a limit are
-    frozen (inverse weight 0) and the step is solved again. With q_posture, the posture step
-    ``posture_gain (q_posture - q)`` is added in the task's null space.
+    Each iteration is one :func:`_solver_step`, the new q clamped to [lo, hi]. With q_posture, the
+    posture step ``posture_gain (q_posture - q)`` is added in the task's null space while the weighted
+    error ``pos + ROT_WEIGHT rot`` is above 1e-4. Stops within half the tolerances, after 12 iterations
+    without a 0.1 % gain on the best error, or after ``max_iters``; returns the best q seen.
     """
-    n = q.shape[0]
     q = np.clip(q, lo, hi)
-    w_inv0 = np.ones(n) if joint_weight_inv is None else joint_weight_inv
+    w_inv = np.ones(q.shape[0]) if joint_weight_inv is None else joint_weight_inv
     best_q, best_err = q.copy(), math.inf
     stall = 0
     it = 0
     for it in range(1, max_iters + 1):  # noqa: B007
-        p, R, J = pose_jac(q)
-        e, Jt, pos, rot = _task(p, R, J, p_t, R_t)
+        p_ee, R_ee, J_ee = pose_jac(q)
+        e, J_task, pos, rot = _task(p_ee, R_ee, J_ee, p_t, R_t)
         err = pos + dls.ROT_WEIGHT * rot
         if pos <= 0.5 * tol_pos and rot <= 0.5 * tol_rot:
             return q, it - 1
@@ -370,22 +402,10 @@ def _dls_iterate(
             stall += 1
             if stall >= 12:
                 break
-        lam2 = dls.SOLVER_DAMPING + float(e @ e)
         dq0 = posture_gain * (q_posture - q) if q_posture is not None and posture_gain > 0.0 and err > 1e-4 else None
-        w_inv = w_inv0.copy()
-        for _ in range(3):
-            dq = dls.dls_step(Jt, e, w_inv, lam2, dq0)
-            big = float(np.abs(dq).max())
-            if big > dls.SOLVER_MAX_DQ:
-                dq *= dls.SOLVER_MAX_DQ / big
-            q_new = q + dq
-            out = ((q_new < lo) | (q_new > hi)) & (w_inv > 0.0)
-            if not out.any():
-                break
-            w_inv[out] = 0.0  # clamp these joints, solve again without them
-        q = np.clip(q_new, lo, hi)
-    p, R, _ = pose_jac(q)
-    pos, rot = _errors(p, R, p_t, R_t)
+        q = np.clip(q + _solver_step(q, lo, hi, J_task, e, w_inv, dq0), lo, hi)
+    p_ee, R_ee, _ = pose_jac(q)
+    pos, rot = _errors(p_ee, R_ee, p_t, R_t)
     if pos + dls.ROT_WEIGHT * rot < best_err:
         best_q = q
     return best_q, it
@@ -403,7 +423,7 @@ def _report_iterate(
 ) -> tuple[FloatArray, int]:
     """The report's method: q <- q + J^-1 dx (plain inverse) along a straight path, then Newton steps."""
     q = q.copy()
-    T0 = K.arm_fk(q)
+    T0 = forward.arm_fk(q)
     p0 = T0[:3, 3].copy()
     w0 = None
     if R_t is not None:
@@ -476,7 +496,7 @@ def _checked_result(
 def _arm_result(
     q: FloatArray, p_t: FloatArray, R_t: FloatArray | None, tol_pos: float, tol_rot: float, iterations: int
 ) -> IKResult:
-    return _checked_result(q, p_t, R_t, tol_pos, tol_rot, iterations, K.arm_fk, _ARM_LO, _ARM_HI)
+    return _checked_result(q, p_t, R_t, tol_pos, tol_rot, iterations, forward.arm_fk, _ARM_LO, _ARM_HI)
 
 
 def arm_ik(
@@ -583,7 +603,7 @@ def arm_ik_track(
                 _arm_pose_jac, q, _ARM_LO, _ARM_HI, p_t, None, tol_pos=tol_pos, tol_rot=1.0, max_iters=n_it
             )
         Q[k] = q
-    err = np.linalg.norm(K.arm_fk(Q)[:, :3, 3] - P, axis=1)
+    err = np.linalg.norm(forward.arm_fk(Q)[:, :3, 3] - P, axis=1)
     ok = bool((err <= tol_pos).all() and (Q >= _ARM_LO).all() and (Q <= _ARM_HI).all())
     return Q, err, ok
 
@@ -749,7 +769,7 @@ def _finish_wrist(
 def _gantry_result(
     q: FloatArray, p_t: FloatArray, R_t: FloatArray | None, tol_pos: float, tol_rot: float, iterations: int
 ) -> IKResult:
-    return _checked_result(q, p_t, R_t, tol_pos, tol_rot, iterations, K.fk, _Q_LO, _Q_HI)
+    return _checked_result(q, p_t, R_t, tol_pos, tol_rot, iterations, forward.fk, _Q_LO, _Q_HI)
 
 
 def gantry_ik(
@@ -832,7 +852,7 @@ def gantry_ik(
         if q_cf is None:
             q_cf = _gantry_closed_form(prob, qs, qh, wp, dense=True)
     else:  # position only: keep q0's orientation if it can be, else the nearest of a few tilts of it
-        R0 = K.fk(qs)[:3, :3]
+        R0 = forward.fk(qs)[:3, :3]
         for R_try in [R0] + [R @ R0 for R in _TILTS]:
             q_cf = _gantry_closed_form(_GantryProblem(p_t, R_try), qs, qh, wp, dense=False)
             if q_cf is not None:
@@ -891,13 +911,12 @@ def gantry_ik(
 # Differential IK: one step per control period, the law of the env's Cartesian ("ee") control
 # ----------------------------------------------------------------------------------------------
 _ARM = slice(2, 8)
-_ROW_SCALE = np.array([1.0, 1.0, 1.0, dls.ROT_WEIGHT, dls.ROT_WEIGHT, dls.ROT_WEIGHT])[:, None]  # (6, 1)
 
 
 def differential_ik_step(
     q: FloatArray,  # (8,) configuration the Jacobian was taken at
-    T: FloatArray,  # (4, 4) T_world_tcp at q
-    J: FloatArray,  # (6, 8) world Jacobian of tcp at q
+    T_world_tcp: FloatArray,  # (4, 4) pose of the tcp in the world at q
+    J_tcp: FloatArray,  # (6, 8) world Jacobian of the tcp at q
     p_des: FloatArray,  # (3,) [m] desired tcp position
     R_des: FloatArray,  # (3, 3) desired tcp orientation
     q_posture: FloatArray,  # (8,) posture the arm is pulled towards in the null space
@@ -908,30 +927,27 @@ def differential_ik_step(
 
     Solves ``J dq = [p_des - p; k_r * e_R]`` in the weighted least-squares sense (gantry axes cheap:
     ``min |dq - dq0|_W  s.t.  J dq = e``, damped), where ``dq0`` pulls the arm towards ``q_posture``,
-    and re-solves with an axis frozen where it sits at a joint limit and the step would push it
-    further out. Allocation-light: it runs every control step of ``"ee"`` control.
+    and re-solves once with an axis frozen (and without its posture step) where it sits at a joint
+    limit and the step would push it further out. Allocation-light: it runs every control step of
+    ``"ee"`` control.
     """
     # the task error [p_des - p; k_r * e_R] (6,), on Python floats (the same operations as numpy's)
     p0, p1, p2 = np.asarray(p_des, dtype=np.float64).tolist()
-    t0, t1, t2 = T[:3, 3].tolist()
-    r0, r1, r2 = rotation_error_components(T[:3, :3], R_des)
-    k = dls.ROT_WEIGHT
-    e = np.array([p0 - t0, p1 - t1, p2 - t2, r0 * k, r1 * k, r2 * k])
-    Jw = J * _ROW_SCALE  # (6, 8) rotation rows scaled like the error
-    w = dls.CONTROL_JOINT_WEIGHT_INV
+    t0, t1, t2 = T_world_tcp[:3, 3].tolist()
+    r0, r1, r2 = rotation_error_components(T_world_tcp[:3, :3], R_des)
+    k_r = dls.ROT_WEIGHT
+    e = np.array([p0 - t0, p1 - t1, p2 - t2, r0 * k_r, r1 * k_r, r2 * k_r])
     dq0 = np.zeros(8)
     np.subtract(q_posture[_ARM], q[_ARM], out=dq0[_ARM])
     dq0[_ARM] *= dls.CONTROL_POSTURE_GAIN
     at_low = q <= q_low + 1e-9
     at_high = q >= q_high - 1e-9
+
+    def pushed_further_out(dq: FloatArray) -> NDArray[np.bool_]:
+        return (at_low & (dq < 0)) | (at_high & (dq > 0))
+
     at_limit = bool(at_low.any() or at_high.any())
-    for _ in range(2):
-        dq = dls.dls_step(Jw, e, w, dls.CONTROL_DAMPING, dq0)
-        if not at_limit:
-            break
-        pushing_out = (at_low & (dq < 0)) | (at_high & (dq > 0))
-        if not pushing_out.any():
-            break
-        w = w * ~pushing_out
-        dq0[pushing_out] = 0.0
-    return dq
+    return dls.dls_step_within_limits(
+        _task_rows(J_tcp), e, dls.CONTROL_JOINT_WEIGHT_INV, dls.CONTROL_DAMPING,
+        pushed_further_out if at_limit else None, dq0=dq0, solves=2, posture_of_stopped=False,
+    )  # fmt: skip
