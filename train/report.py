@@ -235,7 +235,8 @@ def envs_table(root: Path = ROOT) -> str:
         if s is None and (h := scripted_held_out(eid, root)) is not None:
             scripted = f"{h['success_rate']:.3f} ({h['episodes']:,})"
         best = best_learned(eid, root)
-        learned = DASH if best is None else f"{best[1]['success_rate']:.3f} ({best[1].get('n_seeds', 1)} seeds)"
+        n_seeds = 1 if best is None else best[1].get("n_seeds", 1)
+        learned = DASH if best is None else f"{best[1]['success_rate']:.3f} ({n_seeds} seed{'s' * (n_seeds != 1)})"
         reward = kwargs["reward_type"]
         rows.append([f"`{eid}`", _task_text(cls.__doc__ or cls.name, threshold), n_obs, actions, reward, limit,
                      rule, scripted, learned])  # fmt: skip
