@@ -39,6 +39,9 @@ DENSE_TWINS = {i: _SPARSE_BY_KEY[_twin_key(i)] for i in gantry_env.ENV_IDS if EN
 SPARSE_IDS = tuple(i for i in gantry_env.ENV_IDS if i not in DENSE_TWINS)
 #: (id, control type) of every sparse id
 SPARSE_CASES = [(i, ct) for i in SPARSE_IDS for ct in control_types_of(i)]
+#: the ids whose slow expert runs are their family's own (``tests/test_stack.py``, ``tests/test_rack.py``:
+#: every number of boxes, the contacts counted); ``tests/test_scripted.py``'s slow run leaves them out
+FAMILY_SLOW_IDS = ("GantryStack-v1", "GantryRackRetrieve-v1", "GantryRackStore-v1")
 
 
 def check_rate(label: str, successes: int, n: int, failed: Sequence[int] = ()) -> None:

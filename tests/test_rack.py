@@ -16,7 +16,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
-from expert_runs import SLOW_EPISODES, SPARSE_IDS, check_expert_runs
+from expert_runs import FAMILY_SLOW_IDS, SLOW_EPISODES, check_expert_runs
 
 import gantry_env  # noqa: F401
 from gantry_env.envs.gantry import GantryEnv
@@ -337,7 +337,7 @@ def test_dense_ids_step_the_sparse_ids_episodes(stem: str) -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("control_type", ["ee_pose", "joints"])
-@pytest.mark.parametrize("env_id", [i for i in IDS if i in SPARSE_IDS])
+@pytest.mark.parametrize("env_id", [i for i in IDS if i in FAMILY_SLOW_IDS])
 def test_expert_slow_episodes(env_id: str, control_type: str) -> None:
     env = gym.make(env_id, control_type=control_type)
     results = [run_expert(env, seed) for seed in range(SLOW_EPISODES)]

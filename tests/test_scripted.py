@@ -13,7 +13,7 @@ from typing import NamedTuple
 import gymnasium as gym
 import numpy as np
 import pytest
-from expert_runs import DENSE_TWINS, SLOW_EPISODES, SPARSE_CASES, check_rate
+from expert_runs import DENSE_TWINS, FAMILY_SLOW_IDS, SLOW_EPISODES, SPARSE_CASES, check_rate
 
 import gantry_env
 from gantry_env.envs.robot import ROBOT_OBS, control_types, gripper_yaw, tcp_rotation
@@ -281,7 +281,7 @@ def test_dense_id_runs_its_sparse_twins_episode(env_id: str, control_type: str) 
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("env_id", "control_type"), SPARSE_CASES)
+@pytest.mark.parametrize(("env_id", "control_type"), [c for c in SPARSE_CASES if c[0] not in FAMILY_SLOW_IDS])
 def test_scripted_policy_slow_episodes(env_id: str, control_type: str) -> None:
     from gantry_env.evaluation import evaluate_policy
 
