@@ -297,9 +297,9 @@ def arm_ik_analytic(target: ArrayLike, q_ref: ArrayLike | None = None) -> FloatA
     Returns:
         (k, 6) array [rad], k = 0 (unreachable within the ranges) up to 8 (4 for a position target).
     """
-    p, R = _check_target(target)
+    p_0_6, R_0_6 = _check_target(target)
     qr = Q_HOME[2:].copy() if q_ref is None else _as_vector(q_ref, 6, "q_ref", "arm joints [rad]")
-    sols = np.array(_arm_closed_form(p, R, qr), dtype=np.float64).reshape(-1, 6)
+    sols = np.array(_arm_closed_form(p_0_6, R_0_6, qr), dtype=np.float64).reshape(-1, 6)
     if len(sols):
         sols = sols[np.argsort(((sols - qr) ** 2).sum(axis=1), kind="stable")]
     return sols
@@ -423,35 +423,35 @@ def _report_iterate(
 ) -> tuple[FloatArray, int]:
     """The report's method: q <- q + J^-1 dx (plain inverse) along a straight path, then Newton steps."""
     q = q.copy()
-    T0 = forward.arm_fk(q)
-    p0 = T0[:3, 3].copy()
+    T_0_6_start = forward.arm_fk(q)
+    p_start = T_0_6_start[:3, 3].copy()
     w0 = None
     if R_t is not None:
-        w0, _ = so3.log(R_t @ T0[:3, :3].T)  # path in orientation: R(s) = exp(s [w0]) R0
+        w0, _ = so3.log(R_t @ T_0_6_start[:3, :3].T)  # path in orientation: R(s) = exp(s [w0]) R0
     it = 0
     for k in range(1, path_steps + max_iters + 1):
         sfrac = min(1.0, k / max(path_steps, 1))
-        p_k = p0 + sfrac * (p_t - p0)
+        p_k = p_start + sfrac * (p_t - p_start)
         R_k = None
         if R_t is not None:
             assert w0 is not None
-            R_k = so3.exp(sfrac * w0) @ T0[:3, :3] if sfrac < 1.0 else R_t
-        p, R, J = _arm_pose_jac(q)
+            R_k = so3.exp(sfrac * w0) @ T_0_6_start[:3, :3] if sfrac < 1.0 else R_t
+        p_0_6, R_0_6, J_0_6 = _arm_pose_jac(q)
         if sfrac >= 1.0:
-            pos, rot = _errors(p, R, p_t, R_t)
+            pos, rot = _errors(p_0_6, R_0_6, p_t, R_t)
             if pos <= 0.5 * tol_pos and rot <= 0.5 * tol_rot:
                 return q, it
-        dx = p_k - p
+        dx = p_k - p_0_6
         try:
             if R_k is None:
-                A = J[:3, :3]  # joints 4-6 do not move frame 6's origin: J_v = [A 0]
-                if np.linalg.cond(A) > 1e12:
+                J_v123 = J_0_6[:3, :3]  # joints 4-6 do not move frame 6's origin: J_v = [J_v123 0]
+                if np.linalg.cond(J_v123) > 1e12:
                     break
-                q[:3] += np.linalg.solve(A, dx)
+                q[:3] += np.linalg.solve(J_v123, dx)
             else:
-                if np.linalg.cond(J) > 1e12:
+                if np.linalg.cond(J_0_6) > 1e12:
                     break
-                q += np.linalg.solve(J, np.concatenate((dx, so3.log(R_k @ R.T)[0])))
+                q += np.linalg.solve(J_0_6, np.concatenate((dx, so3.log(R_k @ R_0_6.T)[0])))
         except np.linalg.LinAlgError:
             break
         it += 1
@@ -485,8 +485,8 @@ def _checked_result(
     """The result, with ``converged`` decided by a final forward-kinematics check (never the solver's word)."""
     if not np.isfinite(q).all():
         return IKResult(q, False, math.inf, math.inf, iterations)
-    T = fk_fn(q)  # the final check, independent of the solver
-    pos, rot = _errors(T[:3, 3], T[:3, :3], p_t, R_t)
+    T_reached = fk_fn(q)  # the final check, independent of the solver
+    pos, rot = _errors(T_reached[:3, 3], T_reached[:3, :3], p_t, R_t)
     ok = pos <= tol_pos and rot <= tol_rot and _in_range(q, lo, hi)
     q = q.copy()
     q.setflags(write=False)
@@ -578,34 +578,34 @@ def arm_ik_track(
         (q (N, 6) [rad], position error of each point (N,) [m] recomputed with ``arm_fk``,
         all points within tolerance and all q within the joint ranges).
     """
-    P = np.array(targets, dtype=np.float64)
-    if P.ndim != 2 or P.shape[1] != 3 or len(P) == 0:
-        raise GantryValueError(f"targets must have shape (N, 3) [m], N >= 1; got {P.shape}")
-    if not np.isfinite(P).all():
+    p_targets = np.array(targets, dtype=np.float64)
+    if p_targets.ndim != 2 or p_targets.shape[1] != 3 or len(p_targets) == 0:
+        raise GantryValueError(f"targets must have shape (N, 3) [m], N >= 1; got {p_targets.shape}")
+    if not np.isfinite(p_targets).all():
         raise GantryValueError("targets must be finite; got NaN or inf")
     q = _as_vector(q0, 6, "q0", "arm joint values [rad]")
     tol_pos = _check_tol(tol_pos, "tol_pos")
     n_it = _check_int(max_iters_per_point, "max_iters_per_point", 1)
     if method not in ("dls", "report"):
         raise GantryValueError(f"method must be 'dls' or 'report'; got {method!r}")
-    Q = np.empty((len(P), 6))
-    for k, p_t in enumerate(P):
+    q_track = np.empty((len(p_targets), 6))
+    for k, p_t in enumerate(p_targets):
         if method == "report":
             for _ in range(n_it):
-                p, _, J = _arm_pose_jac(q)
-                dx = p_t - p
+                p_0_6, _, J_0_6 = _arm_pose_jac(q)
+                dx = p_t - p_0_6
                 if float(np.linalg.norm(dx)) <= 0.5 * tol_pos:
                     break
                 q = q.copy()
-                q[:3] += np.linalg.solve(J[:3, :3], dx)  # plain inverse (joints 4-6 do not move o6)
+                q[:3] += np.linalg.solve(J_0_6[:3, :3], dx)  # plain inverse (joints 4-6 do not move o6)
         else:
             q, _ = _dls_iterate(
                 _arm_pose_jac, q, _ARM_LO, _ARM_HI, p_t, None, tol_pos=tol_pos, tol_rot=1.0, max_iters=n_it
             )
-        Q[k] = q
-    err = np.linalg.norm(forward.arm_fk(Q)[:, :3, 3] - P, axis=1)
-    ok = bool((err <= tol_pos).all() and (Q >= _ARM_LO).all() and (Q <= _ARM_HI).all())
-    return Q, err, ok
+        q_track[k] = q
+    err = np.linalg.norm(forward.arm_fk(q_track)[:, :3, 3] - p_targets, axis=1)
+    ok = bool((err <= tol_pos).all() and (q_track >= _ARM_LO).all() and (q_track <= _ARM_HI).all())
+    return q_track, err, ok
 
 
 # ----------------------------------------------------------------------------------------------
@@ -766,10 +766,125 @@ def _finish_wrist(
     return np.clip(q, _Q_LO, _Q_HI)
 
 
-def _gantry_result(
-    q: FloatArray, p_t: FloatArray, R_t: FloatArray | None, tol_pos: float, tol_rot: float, iterations: int
-) -> IKResult:
-    return _checked_result(q, p_t, R_t, tol_pos, tol_rot, iterations, forward.fk, _Q_LO, _Q_HI)
+@dataclass(frozen=True)
+class _GantryRequest:
+    """The checked arguments of one :func:`gantry_ik` call, and the two ways it turns a q into a result."""
+
+    p_t: FloatArray  # (3,) [m] target position of the tcp in the world
+    R_t: FloatArray | None  # (3, 3) target orientation of the tcp in the world; None: position only
+    q0: FloatArray  # (8,) start / reference configuration, clipped to the ranges
+    q_posture: FloatArray  # (8,) posture the arm is drawn to
+    posture_weight: float  # >= 0
+    tol_pos: float  # [m]
+    tol_rot: float  # [rad]
+    max_iters: int  # DLS iterations per attempt
+    restarts: int  # random in-range restarts of the last fallback
+    rng_seed: Any  # seed of those restarts (anything np.random.default_rng takes)
+
+    def result(self, q: FloatArray, iterations: int) -> IKResult:
+        """The IKResult of q (8,), ``converged`` decided by :func:`gantry_env.kinematics.fk`."""
+        return _checked_result(q, self.p_t, self.R_t, self.tol_pos, self.tol_rot, iterations, forward.fk, _Q_LO, _Q_HI)
+
+    def dls_from(self, q_start: FloatArray, iterations: int, **options: Any) -> IKResult:
+        """The result of :func:`_dls_iterate` (8 DOF) from ``q_start``, its iterations added to ``iterations``.
+
+        ``options``: ``joint_weight_inv``, ``q_posture``, ``posture_gain`` of :func:`_dls_iterate`.
+        """
+        q, it = _dls_iterate(
+            _gantry_pose_jac, q_start, _Q_LO, _Q_HI, self.p_t, self.R_t,
+            tol_pos=self.tol_pos, tol_rot=self.tol_rot, max_iters=self.max_iters, **options,
+        )  # fmt: skip
+        return self.result(q, iterations + it)
+
+
+def _check_gantry_request(
+    target: ArrayLike,
+    q0: ArrayLike | None,
+    q_posture: ArrayLike | None,
+    posture_weight: float,
+    tol_pos: float,
+    tol_rot: float,
+    max_iters: int,
+    restarts: int,
+    rng_seed: int,
+    mode: str,
+) -> _GantryRequest:
+    """:func:`gantry_ik`'s arguments checked (GantryValueError on a bad one), q0 clipped to the ranges."""
+    p_t, R_t = _check_target(target)
+    what = "joint values girder_x, crab_y [m], joint1..joint6 [rad]"
+    qs = np.clip(_as_vector(Q_HOME if q0 is None else q0, 8, "q0", what), _Q_LO, _Q_HI)
+    qh = Q_HOME.copy() if q_posture is None else _as_vector(q_posture, 8, "q_posture", "joint values")
+    tol_pos = _check_tol(tol_pos, "tol_pos")
+    tol_rot = _check_tol(tol_rot, "tol_rot")
+    max_iters = _check_int(max_iters, "max_iters")
+    restarts = _check_int(restarts, "restarts")
+    try:
+        wp = float(posture_weight)
+    except (TypeError, ValueError) as exc:
+        raise GantryValueError(f"posture_weight must be a number >= 0; got {posture_weight!r}") from exc
+    if not (math.isfinite(wp) and wp >= 0.0):
+        raise GantryValueError(f"posture_weight must be a finite number >= 0; got {posture_weight!r}")
+    if mode not in ("global", "local"):
+        raise GantryValueError(f"mode must be 'global' or 'local'; got {mode!r}")
+    return _GantryRequest(p_t, R_t, qs, qh, wp, tol_pos, tol_rot, max_iters, restarts, rng_seed)
+
+
+def _gantry_closed_form_start(req: _GantryRequest) -> FloatArray | None:
+    """The closed form's configuration (8,) for the request, or None where it finds none.
+
+    A pose target: the coarse search, then the dense one. A position target: the orientation of
+    ``fk(q0)``, else the first of :data:`_TILTS` applied to it that the (coarse) closed form reaches.
+    """
+    q0, qh, wp = req.q0, req.q_posture, req.posture_weight
+    if req.R_t is not None:
+        prob = _GantryProblem(req.p_t, req.R_t)
+        q_cf = _gantry_closed_form(prob, q0, qh, wp, dense=False)
+        return q_cf if q_cf is not None else _gantry_closed_form(prob, q0, qh, wp, dense=True)
+    R_world_tcp0 = forward.fk(q0)[:3, :3]
+    for R_try in [R_world_tcp0] + [R_tilt @ R_world_tcp0 for R_tilt in _TILTS]:
+        q_cf = _gantry_closed_form(_GantryProblem(req.p_t, R_try), q0, qh, wp, dense=False)
+        if q_cf is not None:
+            return q_cf
+    return None
+
+
+def _gantry_from_closed_form(req: _GantryRequest, iterations: int) -> IKResult | None:
+    """The closed form's answer, polished by DLS where it misses the tolerances; None if there is none.
+
+    The polish weighs all joints alike and has no posture term (the closed form chose the posture).
+    """
+    q_cf = _gantry_closed_form_start(req)
+    if q_cf is None:
+        return None
+    res = req.result(q_cf, iterations)
+    if res.converged:
+        return res
+    return req.dls_from(q_cf, iterations)
+
+
+def _gantry_fallbacks(req: _GantryRequest, iterations: int) -> IKResult:
+    """DLS with the null-space posture term from q0, then from ``restarts`` seeded random in-range starts.
+
+    Returns the first that converges, else the one with the least ``pos_error + ROT_WEIGHT rot_error``
+    (``converged=False``) with the iterations of all attempts.
+    """
+    best: IKResult | None = None
+    rng = np.random.default_rng(req.rng_seed)
+    starts = [req.q0] + [rng.uniform(_Q_LO, _Q_HI) for _ in range(req.restarts)]
+    for q_start in starts:
+        res = req.dls_from(q_start, iterations, q_posture=req.q_posture, posture_gain=min(req.posture_weight, 1.0))
+        iterations = res.iterations
+        if res.converged:
+            return res
+        if best is None or _weighted_error(res) < _weighted_error(best):
+            best = res
+    assert best is not None
+    return IKResult(best.q, False, best.pos_error, best.rot_error, iterations)
+
+
+def _weighted_error(res: IKResult) -> float:
+    """``pos_error + ROT_WEIGHT rot_error`` [m]: how the fallbacks rank their answers."""
+    return res.pos_error + dls.ROT_WEIGHT * res.rot_error
 
 
 def gantry_ik(
@@ -807,104 +922,23 @@ def gantry_ik(
     Returns:
         IKResult with q (8,) within the joint ranges; ``converged`` only if ``fk(q)`` is really within
         the tolerances. The gantry axes take the long moves; see the module docstring for the method.
+        ``iterations`` counts the DLS iterations of every attempt made.
     """
-    p_t, R_t = _check_target(target)
-    qs = np.clip(
-        _as_vector(Q_HOME if q0 is None else q0, 8, "q0", "joint values girder_x, crab_y [m], joint1..joint6 [rad]"),
-        _Q_LO,
-        _Q_HI,
+    req = _check_gantry_request(
+        target, q0, q_posture, posture_weight, tol_pos, tol_rot, max_iters, restarts, rng_seed, mode
     )
-    qh = Q_HOME.copy() if q_posture is None else _as_vector(q_posture, 8, "q_posture", "joint values")
-    tol_pos = _check_tol(tol_pos, "tol_pos")
-    tol_rot = _check_tol(tol_rot, "tol_rot")
-    max_iters = _check_int(max_iters, "max_iters")
-    restarts = _check_int(restarts, "restarts")
-    try:
-        wp = float(posture_weight)
-    except (TypeError, ValueError) as exc:
-        raise GantryValueError(f"posture_weight must be a number >= 0; got {posture_weight!r}") from exc
-    if not (math.isfinite(wp) and wp >= 0.0):
-        raise GantryValueError(f"posture_weight must be a finite number >= 0; got {posture_weight!r}")
-    if mode not in ("global", "local"):
-        raise GantryValueError(f"mode must be 'global' or 'local'; got {mode!r}")
-    iters = 0
+    iterations = 0
     if mode == "local":
-        q, iters = _dls_iterate(
-            _gantry_pose_jac,
-            qs,
-            _Q_LO,
-            _Q_HI,
-            p_t,
-            R_t,
-            tol_pos=tol_pos,
-            tol_rot=tol_rot,
-            max_iters=max_iters,
-            joint_weight_inv=dls.SOLVER_LOCAL_JOINT_WEIGHT_INV,
-        )
-        res = _gantry_result(q, p_t, R_t, tol_pos, tol_rot, iters)
+        res = req.dls_from(req.q0, iterations, joint_weight_inv=dls.SOLVER_LOCAL_JOINT_WEIGHT_INV)
         if res.converged:
             return res
-
-    q_cf: FloatArray | None = None  # the closed form's answer
-    if R_t is not None:
-        prob = _GantryProblem(p_t, R_t)
-        q_cf = _gantry_closed_form(prob, qs, qh, wp, dense=False)
-        if q_cf is None:
-            q_cf = _gantry_closed_form(prob, qs, qh, wp, dense=True)
-    else:  # position only: keep q0's orientation if it can be, else the nearest of a few tilts of it
-        R0 = forward.fk(qs)[:3, :3]
-        for R_try in [R0] + [R @ R0 for R in _TILTS]:
-            q_cf = _gantry_closed_form(_GantryProblem(p_t, R_try), qs, qh, wp, dense=False)
-            if q_cf is not None:
-                break
-    if q_cf is not None:
-        res = _gantry_result(q_cf, p_t, R_t, tol_pos, tol_rot, iters)
-        if res.converged:
-            return res
-        q, it = _dls_iterate(
-            _gantry_pose_jac,
-            q_cf,
-            _Q_LO,
-            _Q_HI,
-            p_t,
-            R_t,
-            tol_pos=tol_pos,
-            tol_rot=tol_rot,
-            max_iters=max_iters,
-        )
-        iters += it
-        res = _gantry_result(q, p_t, R_t, tol_pos, tol_rot, iters)
-        if res.converged:
-            return res
-    # fallback: DLS from q0 with the posture term, then random restarts
-    best: IKResult | None = None
-    rng = np.random.default_rng(rng_seed)
-    starts = [qs] + [rng.uniform(_Q_LO, _Q_HI) for _ in range(restarts)]
-    for q_start in starts:
-        q, it = _dls_iterate(
-            _gantry_pose_jac,
-            q_start,
-            _Q_LO,
-            _Q_HI,
-            p_t,
-            R_t,
-            tol_pos=tol_pos,
-            tol_rot=tol_rot,
-            max_iters=max_iters,
-            q_posture=qh,
-            posture_gain=min(wp, 1.0),
-        )
-        iters += it
-        res = _gantry_result(q, p_t, R_t, tol_pos, tol_rot, iters)
-        if res.converged:
-            return res
-        if (
-            best is None
-            or res.pos_error + dls.ROT_WEIGHT * res.rot_error < best.pos_error + dls.ROT_WEIGHT * best.rot_error
-        ):
-            best = res
-    assert best is not None
-    return IKResult(best.q, False, best.pos_error, best.rot_error, iters)
+        iterations = res.iterations
+    res_cf = _gantry_from_closed_form(req, iterations)
+    if res_cf is not None:
+        if res_cf.converged:
+            return res_cf
+        iterations = res_cf.iterations
+    return _gantry_fallbacks(req, iterations)
 
 
 # ----------------------------------------------------------------------------------------------
