@@ -153,6 +153,29 @@ def test_the_headline_prefers_several_seeds_then_fewer_steps(tmp_path: Path) -> 
     assert "(`runs/few`, `_s1`, `_s2`) | 3 | 0.900 (0.89–0.91) | 14 | 4,000 |" in line
 
 
+def test_the_methods_table_puts_each_run_in_its_column(tmp_path: Path) -> None:
+    metas = {
+        "dag": {"algo": "sac", "teacher": "dagger", "hyperparams": {}},
+        "her": {"algo": "tqc", "teacher": "none", "hyperparams": {}},
+        "ppo": {"algo": "ppo", "teacher": "none", "hyperparams": {}},
+        "bc": {"algo": "ppo", "teacher": "bc", "hyperparams": {}},  # in no column
+    }
+    rows = [
+        _row("scripted IK", 1.0, None),
+        _row("dag", 0.97, 100),
+        _row("her", 0.5, 100, n_seeds=3, runs=["her", "her_s1", "her_s2"]),
+        _row("ppo", 0.0, 100, steps_to_success_median=float("nan")),
+        _row("bc", 1.0, 100),
+    ]
+    root = _comparison_root(tmp_path, rows, metas)
+    lines = R.methods_table(root).splitlines()
+    assert len(lines) == 3  # reach v0 only: no other task has a learned row
+    assert lines[2] == (
+        "| reach v0 | 1.000 (14 steps) | 0.970 (14 steps, 1 seed) `GantryReach-v0` "
+        "| 0.500 (14 steps, 3 seeds) `GantryReach-v0` | 0.000 (1 seed) `GantryReach-v0` |"
+    )
+
+
 # ----------------------------------------------------------------------------------------------
 # the data
 # ----------------------------------------------------------------------------------------------

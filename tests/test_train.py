@@ -739,3 +739,8 @@ def test_bc_then_ppo_with_a_critic_warm_up_counts_its_steps(tmp_path: Path) -> N
     assert state["critic_warmup_steps"] == 2 * PPO_ROLLOUT
     assert meta["env_steps_used"] >= meta["teacher_env_steps"] + 2 * PPO_ROLLOUT
     assert meta["teacher_options"]["critic_warmup_rollouts"] == 2
+
+
+def test_the_recorded_command_leaves_out_where_files_go() -> None:
+    argv = ["--algo", "sac", "--checkpoint-dir", "/somewhere", "--seed", "1", "--data-dir=/data", "--out", "runs/x"]
+    assert T.recorded_argv(argv) == ["--algo", "sac", "--seed", "1", "--out", "runs/x"]

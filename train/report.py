@@ -245,6 +245,55 @@ def envs_table(root: Path = ROOT) -> str:
     return table(header, rows, "lllllrlll")
 
 
+#: the columns of :func:`methods_table`: (heading, test of a run's policy.json)
+METHOD_COLUMNS: tuple[tuple[str, Callable[[dict[str, Any]], bool]], ...] = (
+    ("DAgger (scripted teacher)", lambda m: m["teacher"] == "dagger"),
+    ("SAC/TQC+HER, no teacher", lambda m: m["teacher"] == "none" and m["algo"] in ("sac", "tqc")),
+    ("PPO, no teacher", lambda m: m["teacher"] == "none" and m["algo"] == "ppo"),
+)
+
+
+def _result_cell(success: float, median: float | None, n_seeds: int | None = None) -> str:
+    """``success (median steps, n seeds)``; no median where nothing succeeded (None or NaN)."""
+    parts = [] if median is None or median != median else [f"{median:.0f} steps"]
+    parts += [] if n_seeds is None else [f"{n_seeds} seed{'s' * (n_seeds != 1)}"]
+    return f"{success:.3f} ({', '.join(parts)})" if parts else f"{success:.3f}"
+
+
+def methods_table(root: Path = ROOT) -> str:
+    """Per task and version (its sparse and Dense ids together): the scripted controller and the best
+    learned row of each way of learning on the held-out seeds, as success (median steps to success, training
+    seeds); rows of several training seeds before one-run rows."""
+    import gantry_env
+    from gantry_env.registration import ENV_SPECS
+
+    tasks: dict[tuple[str, int], list[str]] = {}
+    for eid in gantry_env.ENV_IDS:
+        kwargs, _ = ENV_SPECS[eid]
+        tasks.setdefault((kwargs["task"], kwargs["version"]), []).append(eid)
+    rows = []
+    for (task, version), ids in tasks.items():
+        scripted = next((h for eid in ids if (h := scripted_held_out(eid, root)) is not None), None)
+        cells = [DASH if scripted is None else _result_cell(scripted["success_rate"],
+                                                             scripted["steps_to_success_median"])]  # fmt: skip
+        found = False
+        for _, wanted in METHOD_COLUMNS:
+            pool = [r for _, r in learned_rows(root) if r["env_id"] in ids and r["seeds"] == HELD_OUT]
+            pool = [r for r in pool if wanted(run_meta(runs_of(r)[0], root))]
+            if not pool:
+                cells.append(DASH)
+                continue
+            found = True
+            best = max(pool, key=lambda r: (r.get("n_seeds", 1) > 1, round(r["success_rate"], 6)))
+            cells.append(
+                f"{_result_cell(best['success_rate'], best['steps_to_success_median'], best.get('n_seeds', 1))}"
+                f" `{best['env_id']}`"
+            )
+        if found:
+            rows.append([f"{task} v{version}", *cells])
+    return table(["task", "scripted IK", *(h for h, _ in METHOD_COLUMNS)], rows)
+
+
 def headline_table(root: Path = ROOT) -> str:
     """Per id with a learned policy: the scripted controller and the best learned row on the held-out seeds."""
     import gantry_env
@@ -778,6 +827,7 @@ def strict_parser(build: Callable[[], argparse.ArgumentParser]) -> Callable[[], 
 TABLES: dict[str, Callable[[Path], str]] = {
     "envs": envs_table,
     "headline": headline_table,
+    "methods": methods_table,
     "seeds": seeds_table,
     "scripted": scripted_table,
     "randomized": randomized_table,

@@ -715,7 +715,7 @@ class Run:
             "teacher": self.args.teacher,
             "teacher_options": self.teacher_cfg if self.mode != "none" else None,
             "dataset": self.dataset_info,
-            "command": "python -m train.train " + " ".join(shlex.quote(a) for a in self.argv),
+            "command": "python -m train.train " + " ".join(shlex.quote(a) for a in recorded_argv(self.argv)),
             "seed": self.args.seed,
             "budget_env_steps": self.args.timesteps,
             "env_steps_used": int(model.num_timesteps),
@@ -787,6 +787,25 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True, help="progress bar")
     return p
+
+
+#: options that say where files go on this machine, not how the policy is trained: left out of the
+#: command a run records (its policy.json), which must make the same run on any machine
+LOCATION_OPTIONS = ("--checkpoint-dir", "--data-dir")
+
+
+def recorded_argv(argv: Sequence[str]) -> list[str]:
+    """``argv`` without :data:`LOCATION_OPTIONS` (``--opt VALUE`` or ``--opt=VALUE``)."""
+    out: list[str] = []
+    skip = False
+    for a in argv:
+        if skip:
+            skip = False
+        elif a in LOCATION_OPTIONS:
+            skip = True
+        elif not a.startswith(tuple(f"{o}=" for o in LOCATION_OPTIONS)):
+            out.append(a)
+    return out
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
