@@ -28,10 +28,10 @@ import json
 import math
 import os
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium
 import numpy as np
@@ -42,6 +42,9 @@ from gantry_env.errors import GantryValueError, did_you_mean
 from gantry_env.fileio import atomic_path, write_atomic
 from gantry_env.model.constants import CAMERA_FOLLOW
 from gantry_env.registration import ENV_IDS, ENV_SPECS, check_control_type, control_types_of
+
+if TYPE_CHECKING:
+    from gantry_env.envs.vector import GantryVectorEnv
 
 POLICY_KINDS = "policy must be 'scripted', a callable obs -> action or an object with predict()"
 LOAD_HINT = "a model file is loaded first: train.sb3io.load_sb3_model, or python -m train.evaluate --policy PATH"
@@ -510,6 +513,28 @@ class _Episode:
         )
 
 
+def _world_actors(venv: GantryVectorEnv, policy: Any, gates: Mapping[str, float] | None) -> list[_Actor]:
+    """One actor per world of ``venv``: a scripted policy of its own (``gates`` given), else ``policy``."""
+    if gates is not None:  # scripted: one per world (a scripted policy may keep per-episode state)
+        from gantry_env.policies import make_scripted_policy
+
+        return [_Actor(make_scripted_policy(w, **gates)) for w in venv.envs]
+    # called on each world's observation as one env calls it: a network's batched float32 forward
+    # pass differs in the last bits
+    return [_Actor(policy) for _ in range(len(venv.envs))]
+
+
+def _reset_world(venv: GantryVectorEnv, obs: dict[str, np.ndarray], w: int, seed: int) -> None:
+    """Reset world ``w`` of ``venv`` alone with ``seed``, its new observation written into ``obs``."""
+    n = len(venv.envs)
+    mask = np.arange(n) == w
+    seeds: list[int | None] = [None] * n
+    seeds[w] = seed
+    new, _ = venv.reset_worlds(mask, seeds, None)
+    for k in obs:
+        obs[k][w] = new[k][w]
+
+
 def _run_vector(
     env_id: str,
     control_type: str,
@@ -526,7 +551,11 @@ def _run_vector(
     high: np.ndarray,
     env_kwargs: Mapping[str, Any],
 ) -> list[EpisodeResult]:
-    """The episodes of :func:`evaluate_policy` on the native vector env (world 0 records episode 0)."""
+    """The episodes of :func:`evaluate_policy` on the native vector env (world 0 records episode 0).
+
+    Each world runs one episode at a time; when its episode ends it takes the next one, seeded as one
+    env would seed it (episode i from ``seed + i``), until all ``episodes`` have run.
+    """
     from gantry_env.envs.vector import GantryVectorEnv
 
     n = min(num_envs, episodes)
@@ -536,12 +565,7 @@ def _run_vector(
     )  # fmt: skip
     assert isinstance(venv, GantryVectorEnv)
     try:
-        if gates is not None:  # scripted: one per world (a scripted policy may keep per-episode state)
-            from gantry_env.policies import make_scripted_policy
-
-            actors = [_Actor(make_scripted_policy(w, **gates)) for w in venv.envs]
-        else:  # called on each world's observation as one env calls it: a network's batched float32
-            actors = [_Actor(policy) for _ in range(n)]  # forward pass differs in the last bits
+        actors = _world_actors(venv, policy, gates)
         shape: tuple[int, ...] = tuple(venv.single_action_space.shape or ())
         episode_of = list(range(n))  # world -> episode index it runs (or -1: idle)
         obs, _ = venv.reset_worlds(np.ones(n, dtype=bool), [seed + i for i in range(n)], None)
@@ -564,24 +588,148 @@ def _run_vector(
                 if episode_of[w] < 0:
                     continue
                 tracks[w].step(actions[w], obs["observation"][w, tcp], float(rewards[w]), infos[w])
-                if terminated[w] or truncated[w]:
-                    done[episode_of[w]] = tracks[w].result()
-                    if next_episode < episodes:  # this world takes the next episode, seeded as one env would be
-                        mask = np.arange(n) == w
-                        seeds: list[int | None] = [None] * n
-                        seeds[w] = seed + next_episode
-                        new, _ = venv.reset_worlds(mask, seeds, None)
-                        for k in obs:
-                            obs[k][w] = new[k][w]
-                        tracks[w] = _Episode(seed + next_episode, obs["observation"][w, tcp], low, high)
-                        actors[w].reset()
-                        episode_of[w] = next_episode
-                        next_episode += 1
-                    else:
-                        episode_of[w] = -1
+                if not (terminated[w] or truncated[w]):
+                    continue
+                done[episode_of[w]] = tracks[w].result()
+                episode_of[w] = -1
+                if next_episode < episodes:  # this world takes the next episode
+                    _reset_world(venv, obs, w, seed + next_episode)
+                    tracks[w] = _Episode(seed + next_episode, obs["observation"][w, tcp], low, high)
+                    actors[w].reset()
+                    episode_of[w] = next_episode
+                    next_episode += 1
     finally:
         venv.close()
     return [done[i] for i in range(episodes)]
+
+
+def _run_episode(
+    env: gymnasium.Env, actor: _Actor, seed: int, tcp: slice, low: np.ndarray, high: np.ndarray,
+    frames: list[np.ndarray] | None,
+) -> EpisodeResult:  # fmt: skip
+    """One episode on ``env`` from ``reset(seed=seed)`` to its end; ``frames``: where to add its video."""
+    obs, _ = env.reset(seed=seed)
+    actor.reset()
+    if frames is not None:
+        frames.append(np.asarray(env.render()))
+    ep = _Episode(seed, obs["observation"][tcp], low, high)
+    while True:
+        a = np.asarray(actor(obs), dtype=np.float64).reshape(env.action_space.shape)
+        obs, reward, terminated, truncated, info = env.step(a)
+        ep.step(a, obs["observation"][tcp], float(reward), info)
+        if frames is not None:
+            frames.append(np.asarray(env.render()))
+        if terminated or truncated:
+            return ep.result()
+
+
+def _run_single(
+    env: gymnasium.Env, actor: _Actor, episodes: Iterable[int], seed: int, record: bool,
+    frames: list[np.ndarray], tcp: slice, low: np.ndarray, high: np.ndarray,
+) -> list[EpisodeResult]:  # fmt: skip
+    """The episodes of :func:`evaluate_policy` on one env, episode i from ``reset(seed=seed + i)``.
+
+    ``episodes``: the episode indices (a range, or a tqdm bar over it, which then shows the success rate
+    so far); ``record``: the first episode's frames go into ``frames``.
+    """
+    results: list[EpisodeResult] = []
+    for i in episodes:
+        results.append(_run_episode(env, actor, seed + i, tcp, low, high, frames if record and i == 0 else None))
+        if hasattr(episodes, "set_postfix"):
+            episodes.set_postfix(success=f"{sum(r.success_end for r in results) / len(results):.3f}", refresh=False)
+    return results
+
+
+def _episode_indices(episodes: int, progress: bool, label: str) -> Iterable[int]:
+    """``range(episodes)``, in a tqdm progress bar (labelled ``label``) with ``progress``."""
+    if not progress:
+        return range(episodes)
+    from tqdm.auto import tqdm
+
+    return tqdm(range(episodes), desc=label, unit="ep", leave=False, mininterval=1.0)
+
+
+def _vector_env_kwargs(
+    env_kwargs: Mapping[str, Any],
+    max_episode_steps: int | None,
+    video: str | os.PathLike[str] | None,
+    video_size: tuple[int, int],
+    video_camera: str,
+) -> dict[str, Any]:
+    """The vector env's keyword arguments: ``env_kwargs``, the episode limit if given, rendering for a video."""
+    kw = dict(env_kwargs)
+    if max_episode_steps:
+        kw["max_episode_steps"] = int(max_episode_steps)
+    if video is not None:
+        kw.update(render_mode="rgb_array", width=int(video_size[0]), height=int(video_size[1]))
+        kw["camera_name"] = video_camera
+    return kw
+
+
+def _check_counts(episodes: int, seed: int, num_envs: int, num_threads: int) -> None:
+    """GantryValueError unless episodes, num_envs and num_threads are positive integers and seed an integer."""
+    if not (isinstance(episodes, int | np.integer) and episodes >= 1):
+        raise GantryValueError(f"episodes must be a positive integer; got {episodes!r}")
+    for arg, v in (("num_envs", num_envs), ("num_threads", num_threads)):
+        if isinstance(v, bool) or not (isinstance(v, int | np.integer) and v >= 1):
+            raise GantryValueError(f"{arg} must be a positive integer; got {v!r}")
+    if not isinstance(seed, int | np.integer):
+        raise GantryValueError(f"seed must be an integer; got {seed!r}")
+
+
+def _resolve_control_type(
+    env_id: str, control_type: str | None, env_kwargs: Mapping[str, Any] | None
+) -> tuple[str, dict[str, Any]]:
+    """(control type, env_kwargs without it): ``control_type``, else ``env_kwargs``'s, else the id's default.
+
+    GantryValueError for an unknown id, a control type the id has not, or two that disagree.
+    """
+    check_env_id(env_id)
+    kwargs = dict(env_kwargs or {})
+    ct_kw = kwargs.pop("control_type", None)
+    if control_type is None:
+        control_type = ct_kw if ct_kw is not None else control_types_of(env_id)[0]  # the id's default
+    elif ct_kw is not None and ct_kw != control_type:
+        raise GantryValueError(f"control_type={control_type!r} contradicts env_kwargs['control_type']={ct_kw!r}")
+    check_control_type(control_type, env_id)
+    return control_type, kwargs
+
+
+def _policy_name(policy: Any, policy_name: str | None, gates: Mapping[str, float]) -> str:
+    """The policy's name in the results: ``policy_name``, else its description with the gates given."""
+    if policy_name is not None:
+        return str(policy_name)
+    name = describe_policy(policy)
+    if gates:
+        name += " (" + ", ".join(f"{k}={v}" for k, v in gates.items()) + ")"
+    return name
+
+
+def _env_layout(env: gymnasium.Env, env_id: str) -> tuple[int, slice, np.ndarray, np.ndarray]:
+    """(episode limit, slice of the tcp position in ``obs["observation"]``, action bounds low, high)."""
+    spec = env.spec
+    limit = int(spec.max_episode_steps) if spec and spec.max_episode_steps else ENV_SPECS[env_id][1]
+    tcp = env.unwrapped.obs_layout["tcp_pos"]  # type: ignore[attr-defined]
+    action_space = env.action_space
+    assert isinstance(action_space, gymnasium.spaces.Box)
+    return limit, tcp, action_space.low, action_space.high
+
+
+def _ready_policy(env: gymnasium.Env, policy: Any, gates: Mapping[str, float], name: str, camera: str) -> Any:
+    """The policy to run on ``env`` (``"scripted"`` becomes the env's scripted policy with ``gates``).
+
+    GantryValueError, before any episode, for a camera the model has not, a bad gate or a model whose
+    spaces do not fit the env's.
+    """
+    cameras = camera_names(env)
+    if camera not in cameras:
+        raise GantryValueError(f"unknown camera {camera!r}; the model's cameras: {', '.join(cameras)}")
+    if isinstance(policy, str):  # "scripted"
+        from gantry_env.policies import make_scripted_policy
+
+        policy = make_scripted_policy(env, **gates)  # checks the names and values before any episode
+    check_model_spaces(policy, env, name)
+    return policy
 
 
 def evaluate_policy(
@@ -625,108 +773,44 @@ def evaluate_policy(
     if gates and policy != "scripted":
         raise GantryValueError(f"gates are the scripted policy's; got policy {describe_policy(policy)!r}")
     gates = dict(gates or {})
-    if not (isinstance(episodes, int | np.integer) and episodes >= 1):
-        raise GantryValueError(f"episodes must be a positive integer; got {episodes!r}")
-    for arg, v in (("num_envs", num_envs), ("num_threads", num_threads)):
-        if isinstance(v, bool) or not (isinstance(v, int | np.integer) and v >= 1):
-            raise GantryValueError(f"{arg} must be a positive integer; got {v!r}")
-    if not isinstance(seed, int | np.integer):
-        raise GantryValueError(f"seed must be an integer; got {seed!r}")
-    check_env_id(env_id)
-    env_kwargs = dict(env_kwargs or {})
-    ct_kw = env_kwargs.pop("control_type", None)
-    if control_type is None:
-        control_type = ct_kw if ct_kw is not None else control_types_of(env_id)[0]  # the id's default
-    elif ct_kw is not None and ct_kw != control_type:
-        raise GantryValueError(f"control_type={control_type!r} contradicts env_kwargs['control_type']={ct_kw!r}")
-    check_control_type(control_type, env_id)
+    _check_counts(episodes, seed, num_envs, num_threads)
+    control_type, env_kwargs = _resolve_control_type(env_id, control_type, env_kwargs)
     if isinstance(policy, str | os.PathLike) and policy != "scripted":
         raise GantryValueError(f"{POLICY_KINDS}; got {str(policy)!r} ({LOAD_HINT})")
     if not isinstance(video_camera, str):
         raise GantryValueError(f"video_camera must be a camera name (str); got {video_camera!r}")
-    name = describe_policy(policy) if policy_name is None else str(policy_name)
-    if gates and policy_name is None:
-        name += " (" + ", ".join(f"{k}={v}" for k, v in gates.items()) + ")"
+    name = _policy_name(policy, policy_name, gates)
+    render_mode = "rgb_array" if video is not None else None
     env = make_env(
-        env_id,
-        control_type,
-        render_mode="rgb_array" if video is not None else None,
-        video_size=video_size,
-        camera=video_camera,
-        max_episode_steps=max_episode_steps,
-        env_kwargs=env_kwargs,
-    )
+        env_id, control_type, render_mode=render_mode, video_size=video_size, camera=video_camera,
+        max_episode_steps=max_episode_steps, env_kwargs=env_kwargs,
+    )  # fmt: skip
     try:
-        cameras = camera_names(env)
-        if video_camera not in cameras:
-            raise GantryValueError(f"unknown camera {video_camera!r}; the model's cameras: {', '.join(cameras)}")
         scripted = isinstance(policy, str)  # "scripted"
-        if scripted:
-            from gantry_env.policies import make_scripted_policy
-
-            policy = make_scripted_policy(env, **gates)  # checks the names and values before any episode
-        check_model_spaces(policy, env, name)
+        policy = _ready_policy(env, policy, gates, name, video_camera)
         actor = _Actor(policy)
-        spec = env.spec
-        limit = int(spec.max_episode_steps) if spec and spec.max_episode_steps else ENV_SPECS[env_id][1]
-        tcp = env.unwrapped.obs_layout["tcp_pos"]  # type: ignore[attr-defined]
-        action_space = env.action_space
-        assert isinstance(action_space, gymnasium.spaces.Box)
-        low, high = action_space.low, action_space.high
+        limit, tcp, low, high = _env_layout(env, env_id)
         frames: list[np.ndarray] = []
-        results: list[EpisodeResult] = []
-        iterator: Any = range(episodes if num_envs == 1 else 0)  # num_envs > 1: the vector env's loop runs them
-        if progress and num_envs == 1:
-            from tqdm.auto import tqdm
-
-            iterator = tqdm(iterator, desc=f"{env_id} {control_type}", unit="ep", leave=False, mininterval=1.0)
+        indices = _episode_indices(episodes, progress and num_envs == 1, f"{env_id} {control_type}")
         t0 = time.perf_counter()
         if num_envs > 1:
+            vector_kwargs = _vector_env_kwargs(env_kwargs, max_episode_steps, video, video_size, video_camera)
             results = _run_vector(
                 env_id, control_type, policy, gates if scripted else None, episodes, int(seed), num_envs, num_threads,
-                video is not None, frames, tcp, low, high,
-                dict(env_kwargs, **({"max_episode_steps": int(max_episode_steps)} if max_episode_steps else {}),
-                     **({"render_mode": "rgb_array", "width": int(video_size[0]), "height": int(video_size[1]),
-                         "camera_name": video_camera} if video is not None else {})),
+                video is not None, frames, tcp, low, high, vector_kwargs,
             )  # fmt: skip
-        for i in iterator:
-            ep_seed = int(seed) + i
-            obs, info = env.reset(seed=ep_seed)
-            actor.reset()
-            record = video is not None and i == 0
-            if record:
-                frames.append(np.asarray(env.render()))
-            ep = _Episode(ep_seed, obs["observation"][tcp], low, high)
-            while True:
-                a = actor(obs)
-                a = np.asarray(a, dtype=np.float64).reshape(env.action_space.shape)
-                obs, reward, terminated, truncated, info = env.step(a)
-                ep.step(a, obs["observation"][tcp], float(reward), info)
-                if record:
-                    frames.append(np.asarray(env.render()))
-                if terminated or truncated:
-                    break
-            results.append(ep.result())
-            if progress and hasattr(iterator, "set_postfix"):
-                iterator.set_postfix(success=f"{sum(r.success_end for r in results) / len(results):.3f}", refresh=False)
+        else:
+            results = _run_single(env, actor, indices, int(seed), video is not None, frames, tcp, low, high)
         wall = time.perf_counter() - t0
         video_path = None
         if video is not None:
-            fps = int(env.metadata.get("render_fps", 25))
-            video_path = str(write_video(video, frames, fps))
+            video_path = str(write_video(video, frames, int(env.metadata.get("render_fps", 25))))
     finally:
         env.close()
     result = EvalResult.from_episodes(
-        results,
-        env_id=env_id,
-        control_type=control_type,
-        policy=name,
-        seed=int(seed),
-        max_episode_steps=limit,
-        wall_time_s=wall,
-        video=video_path,
-        env_kwargs=env_kwargs,
-    )
+        results, env_id=env_id, control_type=control_type, policy=name, seed=int(seed), max_episode_steps=limit,
+        wall_time_s=wall, video=video_path, env_kwargs=env_kwargs,
+    )  # fmt: skip
     if not keep_episodes:
         result.episode_results = []
     return result
