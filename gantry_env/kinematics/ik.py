@@ -64,7 +64,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -671,6 +671,19 @@ class _GantryProblem:
         return float(self.p_wc[0] - x0), float(self.p_wc[1] + y0)
 
 
+class _Candidates(NamedTuple):
+    """Shoulder/elbow candidates of the closed-form search: n1 values of joint 1 by k (q2, q3) pairs."""
+
+    q1s: FloatArray  # (n1,) joint 1 [rad]
+    q2: FloatArray  # (k,) joint 2 [rad]
+    q3: FloatArray  # (k,) joint 3 [rad]
+    x0: FloatArray  # (n1, k) [m] the wrist's horizontal offset in frame 0
+    y0: FloatArray  # (n1, k) [m]
+    ok_arm: NDArray[np.bool_]  # (n1, k) the wrist condition z3 . z6 >= 0 holds
+    ok_box: NDArray[np.bool_]  # (n1, k) the gantry's travel covers the rest of the offset
+    cost: FloatArray  # (n1, k) posture cost of joints 1-3
+
+
 def _gantry_closed_form(
     prob: _GantryProblem, q0: FloatArray, qh: FloatArray, wp: float, dense: bool
 ) -> FloatArray | None:
@@ -680,6 +693,20 @@ def _gantry_closed_form(
     the forearm angle on a 15 deg grid (plus q0's and home's values). ``dense=True`` (used when that
     finds nothing): joint 3 and the forearm angle on 0.25 deg grids, joint 1 at its 4 special values
     (q0's, home's, and the two headings that make the forearm lean towards the tool axis).
+    """
+    cands = _shoulder_candidates(prob, q0, qh, wp, dense)
+    if cands is None:
+        return None
+    best_c, best_q = _best_within_travel(prob, cands, q0, qh, wp)
+    return _best_with_gantry_clamped(prob, cands, q0, qh, wp, best_c, best_q)
+
+
+def _shoulder_candidates(
+    prob: _GantryProblem, q0: FloatArray, qh: FloatArray, wp: float, dense: bool
+) -> _Candidates | None:
+    """Joint 1 on its grid by the (q2, q3) pairs that reach the wrist's height, checked and costed.
+
+    None where no (q2, q3) pair reaches the height within the ranges.
     """
     z6 = prob.z6
     heading = math.atan2(float(z6[1]), float(z6[0]))
@@ -709,36 +736,60 @@ def _gantry_closed_form(
     cost = ((q1s - q0[2]) ** 2 + wp * (q1s - qh[2]) ** 2)[:, None] + (
         (q2 - q0[3]) ** 2 + (q3 - q0[4]) ** 2 + wp * ((q2 - qh[3]) ** 2 + (q3 - qh[4]) ** 2)
     )[None, :]  # (n1, k)
-    best_c, best_q = math.inf, None
-    valid = ok_arm & ok_box
-    if valid.any():
-        i, j = np.unravel_index(int(np.argmin(np.where(valid, cost, np.inf))), cost.shape)
-        gx, gy = prob.gantry_for(float(x0[i, j]), float(y0[i, j]))
-        q = _finish_wrist(prob, (float(q1s[i]), float(q2[j]), float(q3[j])), gx, gy, q0)
-        if q is not None:
-            best_c, best_q = float(cost[i, j]) + _wrist_cost(q, q0, qh, wp), q
-    # arm-feasible candidates that are cheaper but push the gantry past its travel: clamp the gantry
-    # and solve the arm in closed form for the rest (the arm reaches out)
-    cheaper = ok_arm & ~ok_box & (cost < best_c)
-    if cheaper.any():
-        flat = np.where(cheaper, cost, np.inf).ravel()
-        for idx in np.argsort(flat)[:3]:
-            if not math.isfinite(flat[idx]):
-                break
-            i, j = np.unravel_index(int(idx), cost.shape)
-            gx = min(_Q_HI[0], max(_Q_LO[0], float(prob.p_wc[0] - x0[i, j])))
-            gy = min(_Q_HI[1], max(_Q_LO[1], float(prob.p_wc[1] + y0[i, j])))
-            p0 = np.array((prob.p_wc[0] - gx, gy - prob.p_wc[1], prob.z0))  # wrist in frame 0
-            for sol in _arm_closed_form(p0, prob.R06, q0[2:]):
-                q = np.array((gx, gy) + sol)
-                c = float(
-                    (q[2] - q0[2]) ** 2
-                    + (q[3] - q0[3]) ** 2
-                    + (q[4] - q0[4]) ** 2
-                    + wp * ((q[2] - qh[2]) ** 2 + (q[3] - qh[3]) ** 2 + (q[4] - qh[4]) ** 2)
-                ) + _wrist_cost(q, q0, qh, wp)
-                if c < best_c:
-                    best_c, best_q = c, q
+    return _Candidates(q1s, q2, q3, x0, y0, ok_arm, ok_box, cost)
+
+
+def _best_within_travel(
+    prob: _GantryProblem, cands: _Candidates, q0: FloatArray, qh: FloatArray, wp: float
+) -> tuple[float, FloatArray | None]:
+    """(cost, q (8,)) of the cheapest candidate within the gantry's travel, its wrist in closed form.
+
+    Only candidates that the arm allows count; (inf, None) where there is none or its wrist is out of range.
+    """
+    valid = cands.ok_arm & cands.ok_box
+    if not valid.any():
+        return math.inf, None
+    cost = cands.cost
+    i, j = np.unravel_index(int(np.argmin(np.where(valid, cost, np.inf))), cost.shape)
+    gx, gy = prob.gantry_for(float(cands.x0[i, j]), float(cands.y0[i, j]))
+    q = _finish_wrist(prob, (float(cands.q1s[i]), float(cands.q2[j]), float(cands.q3[j])), gx, gy, q0)
+    if q is None:
+        return math.inf, None
+    return float(cost[i, j]) + _wrist_cost(q, q0, qh, wp), q
+
+
+def _best_with_gantry_clamped(
+    prob: _GantryProblem, cands: _Candidates, q0: FloatArray, qh: FloatArray, wp: float,
+    best_c: float, best_q: FloatArray | None,
+) -> FloatArray | None:  # fmt: skip
+    """``best_q``, or a cheaper answer found with the gantry clamped to its travel.
+
+    The (at most 3) cheapest arm-feasible candidates cheaper than ``best_c`` that would push the gantry
+    past its travel: the gantry is clamped to its range and the arm solved in closed form for the rest
+    of the offset (the arm reaches out).
+    """
+    cost = cands.cost
+    cheaper = cands.ok_arm & ~cands.ok_box & (cost < best_c)
+    if not cheaper.any():
+        return best_q
+    flat = np.where(cheaper, cost, np.inf).ravel()
+    for idx in np.argsort(flat)[:3]:
+        if not math.isfinite(flat[idx]):
+            break
+        i, j = np.unravel_index(int(idx), cost.shape)
+        gx = min(_Q_HI[0], max(_Q_LO[0], float(prob.p_wc[0] - cands.x0[i, j])))
+        gy = min(_Q_HI[1], max(_Q_LO[1], float(prob.p_wc[1] + cands.y0[i, j])))
+        p0 = np.array((prob.p_wc[0] - gx, gy - prob.p_wc[1], prob.z0))  # wrist in frame 0
+        for sol in _arm_closed_form(p0, prob.R06, q0[2:]):
+            q = np.array((gx, gy) + sol)
+            c = float(
+                (q[2] - q0[2]) ** 2
+                + (q[3] - q0[3]) ** 2
+                + (q[4] - q0[4]) ** 2
+                + wp * ((q[2] - qh[2]) ** 2 + (q[3] - qh[3]) ** 2 + (q[4] - qh[4]) ** 2)
+            ) + _wrist_cost(q, q0, qh, wp)
+            if c < best_c:
+                best_c, best_q = c, q
     return best_q
 
 
