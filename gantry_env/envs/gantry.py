@@ -366,10 +366,10 @@ class GantryEnv(MujocoEnv):
         sim = self.sim
         q = sim.q.copy()
         qd = sim.qd
-        T, J = self.robot.measured_kinematics()
-        p_tcp = T[:3, 3].copy()
+        T_world_tcp, J_tcp = self.robot.measured_kinematics()
+        p_tcp = T_world_tcp[:3, 3].copy()
         o = np.empty(self._n_obs)
-        self.robot.observe(o, q, qd, T, J)
+        self.robot.observe(o, q, qd, T_world_tcp, J_tcp)
         self.task.observe(o, p_tcp)
         achieved = self.task.achieved_goal(p_tcp)
         desired = self.task.goal.copy()

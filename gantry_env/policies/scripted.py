@@ -76,8 +76,8 @@ class ScriptedPolicy:
     def action(self, obs: dict[str, FloatArray]) -> np.ndarray:
         p_target, grip = self.plan(obs)
         q_ref = self.obs.get(obs["observation"], "q_ref")
-        T, J = fk_and_jacobian(q_ref)
-        step = np.clip(p_target - T[:3, 3], -C.MAX_EE_STEP, C.MAX_EE_STEP)
+        T_ref, J_ref = fk_and_jacobian(q_ref)  # (4, 4) T_world_tcp and (6, 8) its Jacobian at the servo targets
+        step = np.clip(p_target - T_ref[:3, 3], -C.MAX_EE_STEP, C.MAX_EE_STEP)
         a = np.zeros(ACTION_SIZES[self.version][self.control_type], dtype=np.float32)
         yaw = 0.0  # [rad] the gripper's yaw target ("ee", v1)
         if self.version == 0:
@@ -88,14 +88,15 @@ class ScriptedPolicy:
         else:  # (3, 3) the whole tcp orientation target
             R_des = self.plan_rotation(obs)
         if self.control_type == "joints":
-            dq = differential_ik_step(q_ref, T, J, T[:3, 3] + step, R_des, self.q_home, Q_REF_LOWER, Q_REF_UPPER)
+            p_des = T_ref[:3, 3] + step
+            dq = differential_ik_step(q_ref, T_ref, J_ref, p_des, R_des, self.q_home, Q_REF_LOWER, Q_REF_UPPER)
             a[:8] = dq / (max(1.0, float(np.max(np.abs(dq) / self.dq_max))) * self.dq_max)
         else:
             a[:3] = step / C.MAX_EE_STEP
             if self.version >= 1 and self.control_type == "ee":
-                a[3] = wrap_angle(yaw - gripper_yaw(T[:3, :3])) / MAX_YAW_STEP
+                a[3] = wrap_angle(yaw - gripper_yaw(T_ref[:3, :3])) / MAX_YAW_STEP
             elif self.control_type == "ee_pose":  # world-frame rotation vector R_des R^T, direction kept
-                w, _ = so3_log(R_des @ T[:3, :3].T)
+                w, _ = so3_log(R_des @ T_ref[:3, :3].T)
                 a[3:6] = w / max(MAX_ROT_STEP, float(np.max(np.abs(w))))
         a[-1] = grip
         return np.clip(a, -1.0, 1.0)

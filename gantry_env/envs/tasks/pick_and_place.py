@@ -191,15 +191,15 @@ class ScriptedPickAndPlace(ScriptedPolicy):
     def plan(self, obs: dict[str, FloatArray]) -> tuple[FloatArray, float]:
         xy_align = self.gate["xy_align"]
         o = obs["observation"]
-        L = self.obs
+        layout = self.obs
         goal = np.asarray(obs["desired_goal"], dtype=np.float64)
-        p = L.get(o, "tcp_pos")
-        opening = float(L.get(o, "gripper_opening")[0])
-        b = L.get(o, "object_pos")
+        p = layout.get(o, "tcp_pos")
+        opening = float(layout.get(o, "gripper_opening")[0])
+        b = layout.get(o, "object_pos")
         rel = b - p
         floor_goal = goal[2] < H + 0.01
         to_goal = goal - b
-        if grasp_from_obs(L, o):
+        if grasp_from_obs(layout, o):
             if floor_goal and np.linalg.norm(to_goal) < self.gate["place_tolerance"]:
                 return p.copy(), 1.0  # placed: release where it stands
             d_xy = float(np.linalg.norm(to_goal[:2]))
@@ -230,11 +230,11 @@ class ScriptedPickAndPlace(ScriptedPolicy):
         """v1: the box's yaw, the nearest of its four equivalent quarter turns to the gripper's yaw;
         holding it, the gripper keeps its yaw."""
         o = obs["observation"]
-        L = self.obs
-        now = gripper_yaw(tcp_rotation(L, o))
-        if grasp_from_obs(L, o):
+        layout = self.obs
+        now = gripper_yaw(tcp_rotation(layout, o))
+        if grasp_from_obs(layout, o):
             return now
-        theta = box_yaw(L.get(o, "object_quat"))
+        theta = box_yaw(layout.get(o, "object_quat"))
         quarter = 0.5 * math.pi
         return theta + quarter * round(wrap_angle(now - theta) / quarter)
 
@@ -458,9 +458,9 @@ class PickAndPlace(Task):
         return self.sim.object_qpos[:3].copy()
 
     def step_info(self, obs: FloatArray, achieved: FloatArray) -> dict[str, Any]:
-        L = self.obs
-        rel = L.get(obs, "object_rel_tcp")
-        grasped = grasp_from_obs(L, obs)
+        layout = self.obs
+        rel = layout.get(obs, "object_rel_tcp")
+        grasped = grasp_from_obs(layout, obs)
         if self.staged:
             return {"grasped": float(grasped), "tcp_distance": math.sqrt(float(rel @ rel))}
         w = self.weights

@@ -632,25 +632,25 @@ class Rack(Task):
 
     # --- observation and info -------------------------------------------------------------------
     def observe(self, obs: FloatArray, p_tcp: FloatArray) -> None:
-        L = self.obs
-        observe_box(obs, L, "object", self.sim.object_qpos, self.sim.object_qvel, p_tcp)
-        obs[L["rack_pos"]] = self.rack_pos
-        obs[L["rack_yaw"]] = (math.cos(self.rack_yaw), math.sin(self.rack_yaw))
-        obs[L["slot_pos"]] = self.slot_pos
-        obs[L["slot_level"]] = self.slot[0]
+        layout = self.obs
+        observe_box(obs, layout, "object", self.sim.object_qpos, self.sim.object_qvel, p_tcp)
+        obs[layout["rack_pos"]] = self.rack_pos
+        obs[layout["rack_yaw"]] = (math.cos(self.rack_yaw), math.sin(self.rack_yaw))
+        obs[layout["slot_pos"]] = self.slot_pos
+        obs[layout["slot_level"]] = self.slot[0]
 
     def achieved_goal(self, p_tcp: FloatArray) -> FloatArray:
         return self.sim.object_qpos[:3].copy()
 
     def step_info(self, obs: FloatArray, achieved: FloatArray) -> dict[str, Any]:
         """Goal-independent facts: held, the box's speed, its distance to the tcp, how far it left its start."""
-        L = self.obs
-        grasped = grasp_from_obs(L, obs)
-        rel = L.get(obs, "object_rel_tcp")
+        layout = self.obs
+        grasped = grasp_from_obs(layout, obs)
+        rel = layout.get(obs, "object_rel_tcp")
         moved = float(np.linalg.norm(achieved - self.start))
         return {
             "grasped": float(grasped),
-            "box_speed": float(np.linalg.norm(L.get(obs, "object_linvel"))),
+            "box_speed": float(np.linalg.norm(layout.get(obs, "object_linvel"))),
             "tcp_distance": math.sqrt(float(rel @ rel)),
             "extracted": min(moved / EXTRACT_DISTANCE, 1.0) if grasped else 0.0,
         }

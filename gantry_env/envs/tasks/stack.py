@@ -192,12 +192,12 @@ class ScriptedStack(ScriptedPolicy):
         if self._memo is not None and self._memo[0] == key:
             return self._memo[1]
         o = np.array(obs["observation"])  # a copy: the caller may reuse its array
-        L = self.obs
-        n = n_boxes_of(L)
-        boxes = np.array([L.get(o, f"{box_name(k)}_pos") for k in range(n)])  # (n, 3)
-        yaws = [box_yaw(L.get(o, f"{box_name(k)}_quat")) for k in range(n)]
-        places = stack_targets(L.get(o, "target_pos"), n).reshape(n, 3)
-        held, nxt, _ = stack_phase(L, o)
+        layout = self.obs
+        n = n_boxes_of(layout)
+        boxes = np.array([layout.get(o, f"{box_name(k)}_pos") for k in range(n)])  # (n, 3)
+        yaws = [box_yaw(layout.get(o, f"{box_name(k)}_quat")) for k in range(n)]
+        places = stack_targets(layout.get(o, "target_pos"), n).reshape(n, 3)
+        held, nxt, _ = stack_phase(layout, o)
         state = {"o": o, "n": n, "boxes": boxes, "yaws": yaws, "places": places, "held": held, "next": nxt}
         self._memo = (key, state)
         return state
@@ -207,9 +207,9 @@ class ScriptedStack(ScriptedPolicy):
 
     def plan(self, obs: dict[str, FloatArray]) -> tuple[FloatArray, float]:
         s = self._state(obs)
-        L, o = self.obs, s["o"]
-        p = L.get(o, "tcp_pos")
-        opening = float(L.get(o, "gripper_opening")[0])
+        layout, o = self.obs, s["o"]
+        p = layout.get(o, "tcp_pos")
+        opening = float(layout.get(o, "gripper_opening")[0])
         boxes = s["boxes"]
         k = s["held"]
         if k is not None:  # carrying box k to its place
@@ -475,11 +475,11 @@ class Stack(Task):
 
     # --- observation and info -------------------------------------------------------------------
     def observe(self, obs: FloatArray, p_tcp: FloatArray) -> None:
-        L = self.obs
+        layout = self.obs
         d = self.sim.data
         for k in range(self.n):
-            observe_box(obs, L, box_name(k), d.qpos[self.qpos_adr[k]], d.qvel[self.qvel_adr[k]], p_tcp)
-        obs[L["target_pos"]] = self.target
+            observe_box(obs, layout, box_name(k), d.qpos[self.qpos_adr[k]], d.qvel[self.qvel_adr[k]], p_tcp)
+        obs[layout["target_pos"]] = self.target
 
     def achieved_goal(self, p_tcp: FloatArray) -> FloatArray:
         d = self.sim.data
@@ -487,17 +487,17 @@ class Stack(Task):
 
     def step_info(self, obs: FloatArray, achieved: FloatArray) -> dict[str, Any]:
         """Goal-independent per-step facts: which box is held, each box's distance to the tcp, the fastest box."""
-        L = self.obs
+        layout = self.obs
         info: dict[str, Any] = {}
         held = 0.0
         speed = 0.0
         for k in range(self.n):
             b = box_name(k)
-            g = float(grasped_box(L, obs, k))
+            g = float(grasped_box(layout, obs, k))
             held = max(held, g)
             info[f"grasped_{k}"] = g
-            info[f"tcp_distance_{k}"] = float(np.linalg.norm(L.get(obs, f"{b}_rel_tcp")))
-            speed = max(speed, float(np.linalg.norm(L.get(obs, f"{b}_linvel"))))
+            info[f"tcp_distance_{k}"] = float(np.linalg.norm(layout.get(obs, f"{b}_rel_tcp")))
+            speed = max(speed, float(np.linalg.norm(layout.get(obs, f"{b}_linvel"))))
         info["grasped"] = held
         info["max_box_speed"] = speed
         return info
