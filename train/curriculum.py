@@ -47,30 +47,16 @@ PRESETS: dict[str, dict[str, Any]] = {
             {"goal_separation": [0.3, 1.0]},
         ],
     },
-    # the same stages with half the episodes starting with the box held (the HER paper's start for
-    # pick-and-place), the last listed stage the registered distribution with them; a held start
-    # needs a median 22 steps, and the stage advances once 70 % succeed, so at least 40 % of the
-    # other half, picked up from the floor
-    "pick_and_place_held": {
-        "window": 200,
-        "advance_at": 0.7,
-        "stages": [
-            {
-                "object_region": [[0.05, -0.15], [0.35, 0.15]],
-                "goal_separation": [0.08, 0.15],
-                "object_yaw_range": [-0.2, 0.2],
-                "held_start_probability": 0.5,
-            },
-            {
-                "object_region": [[-0.3, -0.35], [0.7, 0.35]],
-                "goal_separation": [0.1, 0.4],
-                "object_yaw_range": [-0.7854, 0.7854],
-                "held_start_probability": 0.5,
-            },
-            {"goal_separation": [0.3, 1.0], "held_start_probability": 0.5},
-            {"held_start_probability": 0.5},
-        ],
-    },
+}
+#: the held share of every stage of ``pick_and_place_held``
+HELD_SHARE = 0.5
+# pick_and_place's stages with half the episodes starting with the box held (the HER paper's start for
+# pick-and-place), then the registered distribution with them; a held start needs a median 22 steps,
+# and the stage advances once 70 % succeed, so at least 40 % of the other half, picked up from the floor
+PRESETS["pick_and_place_held"] = {
+    "window": PRESETS["pick_and_place"]["window"],
+    "advance_at": 0.7,
+    "stages": [{**s, "held_start_probability": HELD_SHARE} for s in [*PRESETS["pick_and_place"]["stages"], {}]],
 }
 
 
