@@ -141,15 +141,24 @@ def method(meta: dict[str, Any]) -> str:
     return text + (f", `{features}` features" if features else "")
 
 
-def best_learned(env_id: str, root: Path = ROOT) -> tuple[str, dict[str, Any]] | None:
-    """The headline row of an env id: among its rows of several training seeds (else its one-run rows)
-    on the held-out seeds, the highest success; ties: the fewest env steps. None: no learned policy."""
-    rows = [(f, r) for f, r in learned_rows(root) if r["env_id"] == env_id and r["seeds"] == HELD_OUT]
+def best_row(rows: list[tuple[str, dict[str, Any]]]) -> tuple[str, dict[str, Any]] | None:
+    """The best of (folder, row)s: among the rows of several training seeds (else the one-run rows) the
+    highest success; ties: the fewest env steps. None: no rows."""
     several = [(f, r) for f, r in rows if r.get("n_seeds", 1) > 1]
     pool = several or rows
     if not pool:
         return None
     return max(pool, key=lambda fr: (round(fr[1]["success_rate"], 6), -(fr[1]["train_env_steps"] or 0)))
+
+
+def best_learned(env_id: str, root: Path = ROOT) -> tuple[str, dict[str, Any]] | None:
+    """The headline row of an env id: :func:`best_row` of its learned rows on the held-out seeds."""
+    return best_row([(f, r) for f, r in learned_rows(root) if r["env_id"] == env_id and r["seeds"] == HELD_OUT])
+
+
+def seeds_text(n: int) -> str:
+    """``1 seed``, ``3 seeds``."""
+    return f"{n} seed{'s' * (n != 1)}"
 
 
 def kept_policies(root: Path = ROOT) -> list[str]:
@@ -235,8 +244,7 @@ def envs_table(root: Path = ROOT) -> str:
         if s is None and (h := scripted_held_out(eid, root)) is not None:
             scripted = f"{h['success_rate']:.3f} ({h['episodes']:,})"
         best = best_learned(eid, root)
-        n_seeds = 1 if best is None else best[1].get("n_seeds", 1)
-        learned = DASH if best is None else f"{best[1]['success_rate']:.3f} ({n_seeds} seed{'s' * (n_seeds != 1)})"
+        learned = DASH if best is None else f"{best[1]['success_rate']:.3f} ({seeds_text(best[1].get('n_seeds', 1))})"
         reward = kwargs["reward_type"]
         rows.append([f"`{eid}`", _task_text(cls.__doc__ or cls.name, threshold), n_obs, actions, reward, limit,
                      rule, scripted, learned])  # fmt: skip
@@ -256,14 +264,14 @@ METHOD_COLUMNS: tuple[tuple[str, Callable[[dict[str, Any]], bool]], ...] = (
 def _result_cell(success: float, median: float | None, n_seeds: int | None = None) -> str:
     """``success (median steps, n seeds)``; no median where nothing succeeded (None or NaN)."""
     parts = [] if median is None or median != median else [f"{median:.0f} steps"]
-    parts += [] if n_seeds is None else [f"{n_seeds} seed{'s' * (n_seeds != 1)}"]
+    parts += [] if n_seeds is None else [seeds_text(n_seeds)]
     return f"{success:.3f} ({', '.join(parts)})" if parts else f"{success:.3f}"
 
 
 def methods_table(root: Path = ROOT) -> str:
     """Per task and version (its sparse and Dense ids together): the scripted controller and the best
-    learned row of each way of learning on the held-out seeds, as success (median steps to success, training
-    seeds); rows of several training seeds before one-run rows."""
+    learned row (:func:`best_row`) of each way of learning on the held-out seeds, as success (median steps to
+    success, training seeds)."""
     import gantry_env
     from gantry_env.registration import ENV_SPECS
 
@@ -271,6 +279,7 @@ def methods_table(root: Path = ROOT) -> str:
     for eid in gantry_env.ENV_IDS:
         kwargs, _ = ENV_SPECS[eid]
         tasks.setdefault((kwargs["task"], kwargs["version"]), []).append(eid)
+    held_out = [(f, r) for f, r in learned_rows(root) if r["seeds"] == HELD_OUT]
     rows = []
     for (task, version), ids in tasks.items():
         scripted = next((h for eid in ids if (h := scripted_held_out(eid, root)) is not None), None)
@@ -278,13 +287,13 @@ def methods_table(root: Path = ROOT) -> str:
                                                              scripted["steps_to_success_median"])]  # fmt: skip
         found = False
         for _, wanted in METHOD_COLUMNS:
-            pool = [r for _, r in learned_rows(root) if r["env_id"] in ids and r["seeds"] == HELD_OUT]
-            pool = [r for r in pool if wanted(run_meta(runs_of(r)[0], root))]
-            if not pool:
+            chosen = best_row([(f, r) for f, r in held_out
+                               if r["env_id"] in ids and wanted(run_meta(runs_of(r)[0], root))])  # fmt: skip
+            if chosen is None:
                 cells.append(DASH)
                 continue
             found = True
-            best = max(pool, key=lambda r: (r.get("n_seeds", 1) > 1, round(r["success_rate"], 6)))
+            best = chosen[1]
             cells.append(
                 f"{_result_cell(best['success_rate'], best['steps_to_success_median'], best.get('n_seeds', 1))}"
                 f" `{best['env_id']}`"
