@@ -17,6 +17,7 @@ only the observation are their sparse twin's step for step (``DENSE_TWINS``; the
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -51,6 +52,13 @@ def check_rate(label: str, successes: int, n: int, failed: Sequence[int] = ()) -
         f"{label}: {successes} of {n} succeeded, 95 % interval {low:.4f}-{high:.4f}, below "
         f"{SLOW_MIN_LOWER_BOUND} at its lower end; failed seeds: {list(failed)[:20]}"
     )
+
+
+def check_result(label: str, result: Any) -> None:
+    """Assert the bar on an :class:`gantry_env.evaluation.EvalResult` of seeded episodes."""
+    failed = [e.seed for e in result.episode_results if not e.success_end]
+    n = len(result.episode_results)
+    check_rate(label, n - len(failed), n, failed)
 
 
 def check_expert_runs(

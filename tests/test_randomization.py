@@ -8,7 +8,7 @@ import gymnasium
 import mujoco
 import numpy as np
 import pytest
-from expert_runs import SLOW_EPISODES, SPARSE_CASES, check_rate
+from expert_runs import SLOW_EPISODES, SPARSE_CASES, check_result
 
 from gantry_env.envs.randomization import OBS_NOISE_STD, RANGE_NAMES, RANGES
 from gantry_env.evaluation import evaluate_policy
@@ -188,5 +188,4 @@ def test_scripted_experts_under_the_default_ranges_slow(env_id: str, control_typ
     r = evaluate_policy(env_id, "scripted", episodes=SLOW_EPISODES, seed=0, control_type=control_type,
                         env_kwargs={"randomize": True}, num_envs=8, num_threads=1)  # fmt: skip
     print(env_id, control_type, r.success_rate)
-    failed = [e.seed for e in r.episode_results if not e.success_end]
-    check_rate(f"{env_id} {control_type} randomised", SLOW_EPISODES - len(failed), SLOW_EPISODES, failed)
+    check_result(f"{env_id} {control_type} randomised", r)

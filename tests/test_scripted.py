@@ -13,7 +13,7 @@ from typing import NamedTuple
 import gymnasium as gym
 import numpy as np
 import pytest
-from expert_runs import DENSE_TWINS, FAMILY_SLOW_IDS, SLOW_EPISODES, SPARSE_CASES, check_rate
+from expert_runs import DENSE_TWINS, FAMILY_SLOW_IDS, SLOW_EPISODES, SPARSE_CASES, check_result
 
 import gantry_env
 from gantry_env.envs.robot import ROBOT_OBS, control_types, gripper_yaw, tcp_rotation
@@ -294,5 +294,4 @@ def test_scripted_policy_slow_episodes(env_id: str, control_type: str) -> None:
         f"steps to success median {s['median']} p95 {s['p95']} max {s['max']} of {r.max_episode_steps}, "
         f"{r.wall_time_s:.0f} s"
     )
-    failed = [e.seed for e in r.episode_results if not e.success_end]
-    check_rate(f"{env_id} {control_type}", SLOW_EPISODES - len(failed), SLOW_EPISODES, failed)
+    check_result(f"{env_id} {control_type}", r)
