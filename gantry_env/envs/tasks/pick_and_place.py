@@ -418,13 +418,13 @@ class PickAndPlace(Task):
         then HELD_SETTLE_STEPS of physics so that the pads squeeze it."""
         sim = self.sim
         q = sim.q.copy()
-        T, _ = sim.tcp_pose_and_jacobian(q)
-        q[:2] += xy - T[:2, 3]  # the gantry's axes move the tcp in x and y, nothing else
+        T_world_tcp, _ = sim.tcp_pose_and_jacobian(q)
+        q[:2] += xy - T_world_tcp[:2, 3]  # the gantry's axes move the tcp in x and y, nothing else
         q[:2] = np.clip(q[:2], C.Q_LOWER[:2], C.Q_UPPER[:2])
         sim.data.qpos[sim.qpos_adr] = q
         sim.set_q_ref(q)
-        T, _ = sim.tcp_pose_and_jacobian(q)
-        sim.set_object_pose(T[:3, 3], quat_from_yaw(gripper_yaw(T[:3, :3])))
+        T_world_tcp, _ = sim.tcp_pose_and_jacobian(q)  # over the place, or as near as the rails allow
+        sim.set_object_pose(T_world_tcp[:3, 3], quat_from_yaw(gripper_yaw(T_world_tcp[:3, :3])))
         sim.data.qpos[sim.finger_qpos_adr] = H  # each pad on a face of the box
         sim.set_gripper_ref(C.FINGER_RANGE[0])  # closing: the servo squeezes
         mujoco.mj_step(sim.model, sim.data, nstep=HELD_SETTLE_STEPS)
