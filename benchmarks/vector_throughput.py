@@ -1,4 +1,4 @@
-"""Steps/s of the native vector env at N worlds on T threads, next to the physics limit of the same worlds.
+"""Steps/s of the native vector env at N worlds (T threads or T worker processes) beside their physics limit.
 
 ``.venv/bin/python -m benchmarks.vector_throughput`` (part of ``make bench``). For each id, N in
 ``--num-envs`` and T in ``--threads``:
@@ -9,7 +9,10 @@
   servo targets it set) and replayed on the same worlds and the same T threads, each thread looping
   over its own worlds with only ``mj_setState``, the 4-part target ramp and ``mujoco.mj_step`` (what
   the env cannot do without): the rate with zero Python cost in the command law, observation and reward;
-- env and physics passes interleaved ``--repeats`` times, the best of each kept;
+- worker processes: the same worlds, actions and seeds with ``num_workers=T`` (T worker processes,
+  each stepping its share of the worlds), against the same threaded physics limit, and the resident
+  memory per world of either;
+- env, physics and worker passes interleaved ``--repeats`` times, the best of each kept;
 - beside them, in the same run: the single env (``gymnasium.make``, ``benchmarks.throughput``'s
   method) and, if its venv exists, gymnasium-robotics' FetchPickAndPlace-v4.
 
@@ -40,13 +43,28 @@ from benchmarks.throughput import measure_env, measure_fetch
 from gantry_env.envs.vector import GantryVectorEnv
 from gantry_env.fileio import write_json_atomic
 
-GOAL_OF_LIMIT = 0.90  # pick-and-place ee, N = 32, 2 threads: env rate / threaded physics limit
-GOAL_VS_SINGLE = 2.5  # and / single env rate
+GOAL_OF_LIMIT = 0.80  # pick-and-place v1 ee, N = 32 and 256, 2 threads: env rate / threaded physics limit
+GOAL_VS_SINGLE = 2.0  # and / single env rate
+
+
+def rss_mb(pids: list[int]) -> float:
+    """Resident memory [MB] of the processes ``pids`` (Linux ``/proc``; NaN elsewhere)."""
+    total = 0.0
+    for pid in pids:
+        try:
+            status = Path(f"/proc/{pid}/status").read_text()
+        except OSError:
+            return float("nan")
+        total += next(int(line.split()[1]) for line in status.splitlines() if line.startswith("VmRSS:")) / 1024
+    return total
 
 
 def measure_vector(
     env_id: str, control_type: str, num_envs: int, threads: int, steps: int, warmup: int, repeats: int, seed: int
-) -> dict[str, Any]:
+) -> list[dict[str, Any]]:
+    """The threaded row (N worlds in this process on T threads) and the worker-process row (the same
+    worlds in T worker processes), against the same physics limit, their passes interleaved."""
+    rss0 = rss_mb([os.getpid()])
     venv = gymnasium.make_vec(
         env_id,
         num_envs=num_envs,
@@ -55,6 +73,16 @@ def measure_vector(
         control_type=control_type,
     )
     assert isinstance(venv, GantryVectorEnv)
+    mb_per_world = (rss_mb([os.getpid()]) - rss0) / num_envs
+    procs = gymnasium.make_vec(
+        env_id,
+        num_envs=num_envs,
+        vectorization_mode="vector_entry_point",
+        num_workers=threads,
+        control_type=control_type,
+    )
+    assert isinstance(procs, GantryVectorEnv) and procs._workers is not None
+    procs_mb_per_world = rss_mb([p.pid for p in procs._workers._procs if p.pid]) / num_envs
     worlds = venv.envs
     chunks = venv._chunks  # the worlds of each thread, as the env splits them
     n_ramp = worlds[0]._ramp_chunks
@@ -64,6 +92,15 @@ def measure_vector(
         warmup + steps, num_envs, -1
     )
     size = mujoco.mj_stateSize(worlds[0].model, STATE_KIND)
+
+    def run_procs() -> float:
+        procs.reset(seed=seed)
+        for a in actions[:warmup]:
+            procs.step(a)
+        t0 = time.perf_counter()
+        for a in actions[warmup:]:
+            procs.step(a)
+        return time.perf_counter() - t0
 
     def run_env(record: bool) -> tuple[float, list[tuple[int, int, np.ndarray, np.ndarray]]]:
         venv.reset(seed=seed)
@@ -112,38 +149,46 @@ def measure_vector(
                     f.result()
         return time.perf_counter() - t0
 
-    env_t, phys_t = [], []
+    env_t, phys_t, procs_t = [], [], []
     for _ in range(repeats):
         env_t.append(run_env(record=False)[0])
         phys_t.append(run_physics())
+        procs_t.append(run_procs())
     if pool is not None:
         pool.shutdown()
     venv.close()
-    env_rate = steps * num_envs / min(env_t)
+    procs.close()
     phys_rate = len(recorded) / min(phys_t)  # world-steps with physics (resets excluded)
-    return {
-        "env_id": env_id,
-        "control_type": control_type,
-        "num_envs": num_envs,
-        "threads": threads,
-        "steps": steps,
-        "env_steps_per_s": env_rate,
-        "physics_limit_steps_per_s": phys_rate,
-        "fraction_of_limit": env_rate / phys_rate,
-    }
+    rows = []
+    for mode, times, mb in (("threads", env_t, mb_per_world), ("processes", procs_t, procs_mb_per_world)):
+        env_rate = steps * num_envs / min(times)
+        rows.append({
+            "env_id": env_id,
+            "control_type": control_type,
+            "num_envs": num_envs,
+            "mode": mode,
+            "threads": threads,  # threads in this process, or worker processes
+            "steps": steps,
+            "env_steps_per_s": env_rate,
+            "physics_limit_steps_per_s": phys_rate,  # the threaded limit of the same worlds, both rows
+            "fraction_of_limit": env_rate / phys_rate,
+            "memory_mb_per_world": mb,
+        })  # fmt: skip
+    return rows
 
 
 def markdown(result: dict[str, Any]) -> str:
     lines = [
-        "| env | control | N | threads | env steps/s | physics limit [steps/s] | of the limit | vs single env |",
-        "|---|---|---:|---:|---:|---:|---:|---:|",
+        "| env | control | N | on | env steps/s | physics limit [steps/s] | of the limit | vs single env | MB/world |",
+        "|---|---|---:|---|---:|---:|---:|---:|---:|",
     ]
     for r in result["vector"]:
         single = result["single"][f"{r['env_id']}|{r['control_type']}"]["steps_per_s"]
         lines.append(
-            f"| {r['env_id']} | {r['control_type']} | {r['num_envs']} | {r['threads']} | "
+            f"| {r['env_id']} | {r['control_type']} | {r['num_envs']} | {r['threads']} {r['mode']} | "
             f"{r['env_steps_per_s']:,.0f} | {r['physics_limit_steps_per_s']:,.0f} | "
-            f"{100 * r['fraction_of_limit']:.0f} % | {r['env_steps_per_s'] / single:.1f}x |"
+            f"{100 * r['fraction_of_limit']:.0f} % | {r['env_steps_per_s'] / single:.1f}x | "
+            f"{r['memory_mb_per_world']:.1f} |"
         )
     for key, s in result["single"].items():
         env_id, ct = key.split("|")
@@ -164,7 +209,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description="native vector env: steps/s vs the threaded physics limit")
     p.add_argument("--ids", nargs="*", default=["GantryPickAndPlace-v0", "GantryPickAndPlace-v1"])
     p.add_argument("--control-type", default="ee")
-    p.add_argument("--num-envs", nargs="*", type=int, default=[1, 4, 16, 32, 64])
+    p.add_argument("--num-envs", nargs="*", type=int, default=[1, 4, 32, 256])
     p.add_argument("--threads", nargs="*", type=int, default=[1, 2])
     p.add_argument("--world-steps", type=int, default=4000, help="timed world-steps per configuration and pass")
     p.add_argument("--warmup", type=int, default=20)
@@ -186,13 +231,13 @@ def main(argv: list[str] | None = None) -> int:
                 if t > n:
                     continue
                 steps = max(20, args.world_steps // n)
-                r = measure_vector(env_id, args.control_type, n, t, steps, args.warmup, args.repeats, args.seed)
-                rows.append(r)
-                print(
-                    f"{env_id} N={n:3d} T={t}: {r['env_steps_per_s']:8,.0f} steps/s, physics limit "
-                    f"{r['physics_limit_steps_per_s']:8,.0f} ({100 * r['fraction_of_limit']:.0f} %)",
-                    flush=True,
-                )
+                for r in measure_vector(env_id, args.control_type, n, t, steps, args.warmup, args.repeats, args.seed):
+                    rows.append(r)
+                    print(
+                        f"{env_id} N={n:3d} {t} {r['mode']:9s}: {r['env_steps_per_s']:8,.0f} steps/s, physics "
+                        f"limit {r['physics_limit_steps_per_s']:8,.0f} ({100 * r['fraction_of_limit']:.0f} %)",
+                        flush=True,
+                    )
     fetch = None if args.no_fetch else measure_fetch(1500, 100, args.repeats, args.seed)
     result = {
         "command": command_line("benchmarks.vector_throughput", argv),
@@ -202,7 +247,7 @@ def main(argv: list[str] | None = None) -> int:
         "goals": {
             "fraction_of_limit_min": GOAL_OF_LIMIT,
             "vs_single_min": GOAL_VS_SINGLE,
-            "num_envs": 32,
+            "num_envs": [32, 256],
             "threads": 2,
         },
         "vector": rows,

@@ -31,12 +31,15 @@ from gantry_env.errors import GantryValueError
 class GantrySB3VecEnv(VecEnv):
     """``num_envs`` worlds of a gantry id (``gymnasium.make_vec`` with same-step autoreset) for SB3."""
 
-    def __init__(self, env_id: str, num_envs: int = 1, num_threads: int = 1, **env_kwargs: Any) -> None:
+    def __init__(
+        self, env_id: str, num_envs: int = 1, num_threads: int = 1, num_workers: int = 0, **env_kwargs: Any
+    ) -> None:
         venv = gymnasium.make_vec(
             env_id,
             num_envs=num_envs,
             vectorization_mode="vector_entry_point",
             num_threads=num_threads,
+            num_workers=num_workers,
             autoreset_mode="same_step",
             **env_kwargs,
         )
@@ -90,11 +93,12 @@ class GantrySB3VecEnv(VecEnv):
         self.venv.close()
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        return [getattr(self.venv.envs[i], attr_name) for i in self._get_indices(indices)]
+        idx = list(self._get_indices(indices))
+        return self.venv.get_attr_worlds(idx, attr_name)
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        for i in self._get_indices(indices):
-            setattr(self.venv.envs[i], attr_name, value)
+        idx = list(self._get_indices(indices))
+        self.venv.set_attr_worlds(idx, attr_name, [value] * len(idx))
 
     def env_method(
         self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
@@ -102,7 +106,7 @@ class GantrySB3VecEnv(VecEnv):
         idx = list(self._get_indices(indices))
         if method_name == "compute_reward":  # the same function in every world: one batched call (HER)
             return [self.venv.compute_reward(*method_args, **method_kwargs)] * len(idx)
-        return [getattr(self.venv.envs[i], method_name)(*method_args, **method_kwargs) for i in idx]
+        return self.venv.call_worlds(idx, method_name, method_args, method_kwargs)
 
     def env_is_wrapped(self, wrapper_class: type[gymnasium.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
         return [False for _ in self._get_indices(indices)]  # the worlds are bare envs

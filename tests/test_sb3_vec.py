@@ -16,19 +16,25 @@ from gantry_env.sb3 import GantrySB3VecEnv
 LIMIT = 7
 
 
-def _pair(env_id: str, n: int, **kwargs: object) -> tuple[GantrySB3VecEnv, DummyVecEnv]:
-    ours = GantrySB3VecEnv(env_id, num_envs=n, num_threads=2, max_episode_steps=LIMIT, **kwargs)
+def _pair(env_id: str, n: int, num_workers: int = 0, **kwargs: object) -> tuple[GantrySB3VecEnv, DummyVecEnv]:
+    ours = GantrySB3VecEnv(
+        env_id, num_envs=n, num_threads=2, num_workers=num_workers, max_episode_steps=LIMIT, **kwargs
+    )
     ref = DummyVecEnv(
         [lambda: gymnasium.make(env_id, max_episode_steps=LIMIT, **kwargs) for _ in range(n)]  # type: ignore[arg-type]
     )
     return ours, ref
 
 
-@pytest.mark.parametrize("env_id", ["GantryPickAndPlaceDense-v1", "GantryReach-v0"])
-def test_same_as_dummy_vec_env(env_id: str) -> None:
+@pytest.mark.parametrize(
+    ("env_id", "num_workers"),
+    [("GantryPickAndPlaceDense-v1", 0), ("GantryReach-v0", 0), ("GantryPickAndPlaceDense-v2", 2)],
+)
+def test_same_as_dummy_vec_env(env_id: str, num_workers: int) -> None:
     """Same seeds and actions as SB3's DummyVecEnv over gymnasium.make: obs, rewards, dones, the infos
-    (terminal_observation, TimeLimit.truncated) and reset_infos, through two episode ends."""
-    ours, ref = _pair(env_id, 3)
+    (terminal_observation, TimeLimit.truncated) and reset_infos, through two episode ends; the worlds
+    in this process or in worker processes."""
+    ours, ref = _pair(env_id, 3, num_workers=num_workers)
     for v in (ours, ref):
         v.seed(11)
     o1, o2 = ours.reset(), ref.reset()
@@ -60,8 +66,9 @@ def test_same_as_dummy_vec_env(env_id: str) -> None:
     ref.close()
 
 
-def test_compute_reward_is_one_batched_call() -> None:
-    ours = GantrySB3VecEnv("GantryPickAndPlace-v1", num_envs=2)
+@pytest.mark.parametrize("num_workers", [0, 2])
+def test_compute_reward_is_one_batched_call(num_workers: int) -> None:
+    ours = GantrySB3VecEnv("GantryPickAndPlace-v1", num_envs=2, num_workers=num_workers)
     ours.reset()
     _, _, _, infos = ours.step(np.zeros((2, 5), dtype=np.float32))
     ag = np.random.default_rng(0).uniform(-0.5, 0.5, (64, 3))
@@ -71,6 +78,12 @@ def test_compute_reward_is_one_batched_call() -> None:
     assert r.shape == (64,)
     np.testing.assert_array_equal(r, [-1.0 if i % 2 == 0 else 0.0 for i in range(64)])
     assert ours.get_attr("control_type") == ["ee", "ee"]
+    ours.set_attr("tag", "b", indices=[1])
+    assert ours.get_attr("tag", indices=[1]) == ["b"]
+    (dist,) = ours.env_method("set_reset_distribution", held_start_probability=1.0, indices=[1])
+    assert dist["held_start_probability"] == 1.0
+    box_z = ours.reset()["achieved_goal"][:, 2]  # world 1 starts with the box held, world 0 on the floor
+    assert box_z[0] < 0.05 < 0.1 < box_z[1], box_z
     with pytest.raises(GantryValueError, match="step_async"):
         ours.step_wait()
     ours.close()

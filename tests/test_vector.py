@@ -209,3 +209,93 @@ def test_make_vec_defaults_to_the_native_env_and_passes_the_limit() -> None:
     assert env.max_episode_steps == gymnasium.spec("GantryPickAndPlaceDense-v2").max_episode_steps
     assert env.single_observation_space == gymnasium.make("GantryPickAndPlaceDense-v2").observation_space
     env.close()
+
+
+def _trace(env: GantryVectorEnv, actions: np.ndarray) -> list[tuple]:
+    rows: list[tuple] = [env.reset(seed=SEED)]
+    rows += [env.step(a) for a in actions]
+    return rows
+
+
+def _assert_same_batches(rows: list[tuple], ref: list[tuple], where: str) -> None:
+    """Bit-identical batches and infos (gymnasium's vector format, final_obs / final_info included)."""
+    for t, (row, ref_row) in enumerate(zip(rows, ref, strict=True)):
+        *parts, info = row
+        *ref_parts, ref_info = ref_row
+        for k in ref_parts[0]:
+            np.testing.assert_array_equal(parts[0][k], ref_parts[0][k], err_msg=f"{where} step {t} obs[{k}]")
+        for x, y in zip(parts[1:], ref_parts[1:], strict=True):
+            np.testing.assert_array_equal(x, y, err_msg=f"{where} step {t}")
+        assert info.keys() == ref_info.keys(), (where, t)
+        for k, v in ref_info.items():
+            if k in ("final_obs", "final_info"):
+                for w, (a, b) in enumerate(zip(info[k], v, strict=True)):
+                    assert (a is None) == (b is None), (where, t, k, w)
+                    for kk in b or {}:
+                        np.testing.assert_array_equal(a[kk], b[kk], err_msg=f"{where} step {t} {k}[{w}][{kk}]")
+            else:
+                np.testing.assert_array_equal(info[k], v, err_msg=f"{where} step {t} info[{k}]")
+
+
+@pytest.mark.parametrize(
+    ("env_id", "control_type", "kwargs"),
+    [
+        ("GantryReach-v0", "joints", {"autoreset_mode": "same_step"}),
+        ("GantryPickAndPlaceDense-v1", "ee", {"randomize": True}),
+        ("GantryStack-v2", "ee_pose", {"autoreset_mode": "same_step"}),
+        ("GantryRackRetrieveDense-v2", "joints", {}),
+    ],
+)
+def test_worker_processes_give_what_the_worlds_here_give(env_id: str, control_type: str, kwargs: dict) -> None:
+    """num_workers=2 (3 worlds: shares of 2 and 1): the batches, infos and final observations of the
+    worlds in this process (each the single env: test_world_i_is_the_single_env), bit for bit, through
+    episode ends and autoresets, with domain randomisation too."""
+    here = make_vec(env_id, control_type, max_episode_steps=LIMIT, **kwargs)
+    there = make_vec(env_id, control_type, max_episode_steps=LIMIT, num_workers=2, **kwargs)
+    assert there.num_workers == 2 and there.single_observation_space == here.single_observation_space
+    actions = _actions(here, STEPS, seed=2)
+    ref = _trace(here, actions)
+    _assert_same_batches(_trace(there, actions), ref, f"{env_id} {control_type}")
+    assert sum(bool(r[3].any()) for r in ref[1:]) >= 2  # through episode ends
+    here.close()
+    there.close()
+
+
+def test_worker_processes_bad_input_changes_nothing_and_their_worlds_are_reachable() -> None:
+    here = make_vec("GantryPickAndPlace-v2", "ee", max_episode_steps=LIMIT)
+    there = make_vec("GantryPickAndPlace-v2", "ee", max_episode_steps=LIMIT, num_workers=5)
+    assert there.num_workers == N_WORLDS  # capped at one world each
+    with pytest.raises(ValueError, match="reset"):
+        there.step(np.zeros(there.action_space.shape))
+    actions = _actions(here, 12, seed=4)
+    for env in (here, there):
+        env.reset(seed=1)
+        for a in actions[:4]:
+            env.step(a)
+    for bad, match in [(np.zeros((2, 5)), "actions must"), (np.full((3, 5), np.nan), "actions must")]:
+        with pytest.raises(ValueError, match=match):
+            there.step(bad)
+    with pytest.raises(ValueError, match="goal"):
+        there.reset(options={"goal": [9.0, 0.0, 0.1]})
+    with pytest.raises(ValueError, match="seed"):
+        there.reset(seed=[1, 2])
+    _assert_same_batches([there.step(a) for a in actions[4:]], [here.step(a) for a in actions[4:]], "after bad input")
+    with pytest.raises(ValueError, match="worker processes"):
+        _ = there.envs
+    assert there.get_attr("version") == (2, 2, 2)
+    there.set_attr("tag", ["a", "b", "c"])
+    assert there.get_attr_worlds([2, 0], "tag") == ["c", "a"]
+    assert there.call("set_reset_distribution", held_start_probability=0.25)[1]["held_start_probability"] == 0.25
+    with pytest.raises(ValueError, match="one value per world"):
+        there.set_attr("tag", ["a"])
+    with pytest.raises(ValueError, match="world indices"):
+        there.get_attr_worlds([3], "tag")
+    with pytest.raises(AttributeError, match="no_such"):
+        there.call("no_such")
+    there.close()
+    here.close()
+    for bad in (-1, 1.5, True):
+        with pytest.raises(ValueError, match="num_workers"):
+            GantryVectorEnv(task="reach", num_workers=bad)
+    with pytest.raises(ValueError, match="control_type"):  # raised here, before a worker starts
+        GantryVectorEnv(task="reach", control_type="wheels", num_workers=2)

@@ -10,8 +10,9 @@ Hyperparameters: ``train/hyperparams/<algo>.yml`` keyed by env id (RL Zoo style)
 checked against the algorithm's constructor before anything runs. Non-constructor keys: ``policy``,
 ``env_kwargs`` (e.g. ``control_type``), ``n_envs``, ``teacher`` (defaults of the teacher options).
 ``--hp KEY=YAML`` overrides a key (``--hp 'policy_kwargs={net_arch: [16]}'``). The training env is the
-native vector env (``gantry_env.sb3``): ``--n-envs N`` worlds in one process, stepped on
-``--env-threads T`` threads (the results do not depend on T).
+native vector env (``gantry_env.sb3``): ``--n-envs N`` worlds, stepped on ``--env-threads T`` threads
+in this process, or by ``--env-workers W`` worker processes each holding its share of the worlds (the
+results depend on neither).
 
 The budget ``--timesteps`` counts EVERY env step: the teacher's demonstrations and the DAgger
 rollouts included (evaluation episodes are not counted; they use held-out seeds). ``--teacher
@@ -328,6 +329,9 @@ class Run:
         self.env_threads = min(self.n_envs, os.cpu_count() or 1) if args.env_threads is None else args.env_threads
         if self.env_threads < 1:
             raise TrainError(f"--env-threads must be a positive integer; got {self.env_threads}")
+        self.env_workers = args.env_workers
+        if self.env_workers < 0:
+            raise TrainError(f"--env-workers must be 0 (the worlds in this process) or more; got {self.env_workers}")
         self.out = Path(args.out)
         self.ckpt_dir = Path(args.checkpoint_dir) if args.checkpoint_dir else self.out / "checkpoints"
         self.state_path = self.ckpt_dir / "state.json"
@@ -365,7 +369,13 @@ class Run:
         from gantry_env.sb3 import GantrySB3VecEnv
 
         venv = VecMonitor(
-            GantrySB3VecEnv(self.args.env, num_envs=self.n_envs, num_threads=self.env_threads, **self.env_kwargs)
+            GantrySB3VecEnv(
+                self.args.env,
+                num_envs=self.n_envs,
+                num_threads=self.env_threads,
+                num_workers=self.env_workers,
+                **self.env_kwargs,
+            )
         )
         venv.seed(self.args.seed)
         return venv
@@ -784,6 +794,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=None,
         help="threads stepping them (default: min(n-envs, CPU cores); results do not depend on it)",
+    )
+    p.add_argument(
+        "--env-workers",
+        type=int,
+        default=0,
+        help="worker processes holding the worlds, each stepping its share (0: all in this process; "
+        "results do not depend on it)",
     )
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True, help="progress bar")
     return p

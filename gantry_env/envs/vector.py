@@ -1,4 +1,4 @@
-"""N gantry worlds in one process: a native ``gymnasium.vector.VectorEnv`` with threaded physics.
+"""N gantry worlds: a native ``gymnasium.vector.VectorEnv``, its physics on threads or its worlds in worker processes.
 
 ``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point", num_threads=T)`` builds
 a :class:`GantryVectorEnv` for every registered id. It holds N :class:`~gantry_env.envs.gantry.GantryEnv`
@@ -10,6 +10,16 @@ GIL) of all worlds on T persistent threads, each looping over its own contiguous
 while the calling thread waits (Python running beside the physics threads holds the GIL they need
 between their MuJoCo calls: measured slower with 2 threads than with 1).
 
+``num_workers=W`` puts the worlds in W worker processes instead, each holding a contiguous share of
+them in a vector env of its own and stepping them one after another; the calling process sends each
+worker its share of the actions and gathers the batches (one message each way per worker and step).
+Each process has its own GIL, so the command laws and outcomes run in parallel too, not only the
+physics. World i's code is the same in either case, so the batches are bit-identical (tested). The
+worlds are then reached through :meth:`GantryVectorEnv.call`, ``get_attr`` and ``set_attr`` (as in
+gymnasium's ``AsyncVectorEnv``); ``envs`` is for worlds in this process. The workers start with
+``forkserver`` (``spawn`` where there is none): a script that makes one must guard its top level with
+``if __name__ == "__main__":``, as for any ``multiprocessing`` program.
+
 One implementation: world i *is* the single env (the robot, task and reward code are the same
 objects, not a batched copy), so env i of the vector env gives exactly what ``gymnasium.make(id)``
 gives for the same seed and actions (``tests/test_vector.py`` checks every id and control type
@@ -17,8 +27,8 @@ through episode ends and autoresets). What the vector env adds is what ``gymnasi
 one env (the episode limit, the autoreset) and the batching of actions, observations and infos.
 Batched numpy for the command law and the observation would need a second implementation of them
 whose per-world arithmetic matches the single env's to the last bit (contact-rich episodes amplify a
-1e-16 difference to centimetres within a few hundred steps); only the physics runs in parallel
-(``benchmarks/vector_throughput.py``, the vector-env section of README).
+1e-16 difference to centimetres within a few hundred steps); the speeds of both ways are in
+``benchmarks/vector_throughput.py`` and the performance docs.
 
 Autoreset: ``metadata["autoreset_mode"]`` is ``AutoresetMode.NEXT_STEP`` by default (gymnasium's own
 default: the step after an episode's last one resets that world and returns its first observation,
@@ -29,8 +39,11 @@ adapter, :mod:`gantry_env.sb3`, uses).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import multiprocessing as mp
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from multiprocessing.connection import Connection
+from multiprocessing.process import BaseProcess
 from typing import Any
 
 import numpy as np
@@ -57,7 +70,9 @@ class GantryVectorEnv(VectorEnv):
     Arguments: ``num_envs``, ``num_threads`` (default 1; more than ``num_envs`` is capped),
     ``max_episode_steps`` (the id's limit, passed by ``gymnasium.make_vec``; None: the task's),
     ``autoreset_mode`` ("next_step" (default) or "same_step", or a ``gymnasium.vector.AutoresetMode``),
-    and every argument of :class:`~gantry_env.envs.gantry.GantryEnv` (the same for every world).
+    ``num_workers`` (0, the default: the worlds in this process; W: in W worker processes, each with
+    ``num_threads`` physics threads; more than ``num_envs`` is capped), and every argument of
+    :class:`~gantry_env.envs.gantry.GantryEnv` (the same for every world).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array", "depth_array"]}
@@ -69,10 +84,16 @@ class GantryVectorEnv(VectorEnv):
         max_episode_steps: int | None = None,
         autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
         render_mode: str | None = None,
+        num_workers: int = 0,
         **env_kwargs: Any,
     ) -> None:
         self.num_envs = _check_count(num_envs, "num_envs")
         self.num_threads = min(_check_count(num_threads, "num_threads"), self.num_envs)
+        if isinstance(num_workers, bool) or not isinstance(num_workers, int | np.integer) or num_workers < 0:
+            raise GantryValueError(
+                f"num_workers must be 0 (the worlds in this process) or a positive integer; got {num_workers!r}"
+            )
+        self.num_workers = min(int(num_workers), self.num_envs)
         if isinstance(autoreset_mode, str):
             if autoreset_mode not in AUTORESET_MODES:
                 raise GantryValueError(f"autoreset_mode must be one of {list(AUTORESET_MODES)}; got {autoreset_mode!r}")
@@ -86,9 +107,9 @@ class GantryVectorEnv(VectorEnv):
                 f"a window); got {render_mode!r}"
             )
         first = GantryEnv(render_mode=render_mode, **env_kwargs)  # bad arguments raise here, once
-        self.envs: list[GantryEnv] = [first] + [
-            GantryEnv(render_mode=render_mode, **env_kwargs) for _ in range(self.num_envs - 1)
-        ]
+        self._worlds: list[GantryEnv] = [first]
+        if not self.num_workers:
+            self._worlds += [GantryEnv(render_mode=render_mode, **env_kwargs) for _ in range(self.num_envs - 1)]
         limit = first.task.max_episode_steps if max_episode_steps is None else max_episode_steps
         self.max_episode_steps = _check_count(limit, "max_episode_steps")
         self.render_mode = render_mode
@@ -108,9 +129,27 @@ class GantryVectorEnv(VectorEnv):
         self._autoreset = np.zeros(n, dtype=bool)
         self._elapsed = np.zeros(n, dtype=np.int64)
         self._has_reset = False
-        bounds = np.linspace(0, n, self.num_threads + 1).round().astype(int)
-        self._chunks = [range(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
-        self._pool = ThreadPoolExecutor(self.num_threads) if self.num_threads > 1 else None
+        self._chunks = _shares(n, self.num_threads)
+        self._pool: ThreadPoolExecutor | None = None
+        self._workers: _Workers | None = None
+        if self.num_workers:  # world 0 here is the template of the spaces and checks, never stepped
+            world_kwargs = {
+                "num_threads": num_threads, "max_episode_steps": self.max_episode_steps,
+                "autoreset_mode": autoreset_mode, "render_mode": render_mode, **env_kwargs,
+            }  # fmt: skip
+            self._workers = _Workers(_shares(n, self.num_workers), world_kwargs)
+        elif self.num_threads > 1:
+            self._pool = ThreadPoolExecutor(self.num_threads)
+
+    @property
+    def envs(self) -> list[GantryEnv]:
+        """The N worlds, when they live in this process (``num_workers=0``)."""
+        if self._workers is not None:
+            raise GantryValueError(
+                f"the worlds live in {self.num_workers} worker processes (num_workers={self.num_workers}): "
+                "reach them with call(), get_attr() and set_attr(), or use num_workers=0"
+            )
+        return self._worlds
 
     # --- the VectorEnv API ----------------------------------------------------------------------
     def reset(
@@ -138,7 +177,11 @@ class GantryVectorEnv(VectorEnv):
     ) -> tuple[dict[str, np.ndarray], list[dict[str, Any] | None]]:
         """Reset the worlds of ``mask`` (num_envs,) with their ``seeds``: the batch and each world's info
         (None where not reset). The options are checked first: a bad one raises and changes nothing."""
-        self.envs[0].check_reset_options(options)
+        self._worlds[0].check_reset_options(options)
+        if self._workers is not None:
+            parts = self._workers.run("reset_worlds", lambda w, r: (mask[r], list(seeds[r.start : r.stop]), options))
+            self._has_reset = True
+            return _concat_obs([p[0] for p in parts]), [info for p in parts for info in p[1]]
         infos: list[dict[str, Any] | None] = [None] * self.num_envs
         for i in np.flatnonzero(mask).tolist():
             obs, info = self.envs[i].reset(seed=seeds[i], options=dict(options) if options is not None else None)
@@ -175,6 +218,14 @@ class GantryVectorEnv(VectorEnv):
         if not self._has_reset:
             raise GantryValueError("call reset() before step()")
         a = checked_actions(actions, self.action_space.shape, self.control_type)
+        if self._workers is not None:  # each worker steps its own worlds: this process waits
+            parts = self._workers.run("step_worlds", lambda w, r: (a[r],))
+            return (
+                _concat_obs([p[0] for p in parts]),
+                *(np.concatenate([p[k] for p in parts]) for k in (1, 2, 3)),
+                [info for p in parts for info in p[4]],
+                [final for p in parts for final in p[5]],
+            )  # type: ignore[return-value]
         # the command law and the outcome of every world on this thread, the physics of all of them on
         # the pool's threads while this one waits: Python running beside the physics threads would
         # hold the GIL they need between their MuJoCo calls (measured: slower than one thread)
@@ -209,25 +260,95 @@ class GantryVectorEnv(VectorEnv):
 
     def compute_reward(self, achieved_goal: Any, desired_goal: Any, info: Any) -> Any:
         """Every world's ``compute_reward`` (they are the same function of their arguments): batched, for HER."""
-        return self.envs[0].compute_reward(achieved_goal, desired_goal, info)
+        return self._worlds[0].compute_reward(achieved_goal, desired_goal, info)
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         if self.render_mode is None:
             return None
-        return tuple(env.render() for env in self.envs)  # type: ignore[misc]
+        if self._workers is not None:
+            return tuple(frame for part in self._workers.run("render", lambda w, r: ()) for frame in part)
+        return tuple(env.render() for env in self._worlds)  # type: ignore[misc]
+
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """Every world's method ``name`` called with the arguments (or its attribute ``name`` if it is
+        not callable), as gymnasium's ``SyncVectorEnv.call``: one result per world."""
+        return tuple(self.call_worlds(range(self.num_envs), name, args, kwargs))
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        """Every world's attribute ``name``."""
+        return tuple(self.get_attr_worlds(range(self.num_envs), name))
+
+    def set_attr(self, name: str, values: Any) -> None:
+        """Set every world's attribute ``name``: ``values`` a list or tuple with one value per world, or
+        any other value for all of them."""
+        if not isinstance(values, list | tuple):
+            values = [values] * self.num_envs
+        if len(values) != self.num_envs:
+            raise GantryValueError(f"set_attr needs one value per world ({self.num_envs}); got {len(values)}")
+        self.set_attr_worlds(range(self.num_envs), name, list(values))
+
+    def call_worlds(
+        self, indices: Sequence[int], name: str, args: Sequence[Any] = (), kwargs: Mapping[str, Any] | None = None
+    ) -> list[Any]:
+        """:meth:`call` on the worlds ``indices`` only (the SB3 adapter's ``env_method``)."""
+        return self._on_worlds(indices, "call", name, [(tuple(args), dict(kwargs or {}))] * len(indices))
+
+    def get_attr_worlds(self, indices: Sequence[int], name: str) -> list[Any]:
+        """Attribute ``name`` of the worlds ``indices``."""
+        return self._on_worlds(indices, "get", name, [None] * len(indices))
+
+    def set_attr_worlds(self, indices: Sequence[int], name: str, values: Sequence[Any]) -> None:
+        """Set attribute ``name`` of the worlds ``indices`` to ``values`` (one each)."""
+        if len(values) != len(indices):
+            raise GantryValueError(f"set_attr needs one value per world ({len(indices)}); got {len(values)}")
+        self._on_worlds(indices, "set", name, list(values))
+
+    def world_op(self, indices: Sequence[int], op: str, name: str, payloads: Sequence[Any]) -> list[Any]:
+        """Per world of ``indices`` (of this process's worlds): ``op`` "call" (payload (args, kwargs)),
+        "get" or "set" (payload the value) on its attribute ``name``; the results in order."""
+        out: list[Any] = []
+        for i, payload in zip(indices, payloads, strict=True):
+            world = self._worlds[i]
+            if op == "set":
+                setattr(world, name, payload)
+                out.append(None)
+            elif op == "get":
+                out.append(getattr(world, name))
+            else:
+                attr = getattr(world, name)
+                out.append(attr(*payload[0], **payload[1]) if callable(attr) else attr)
+        return out
+
+    def _on_worlds(self, indices: Sequence[int], op: str, name: str, payloads: list[Any]) -> list[Any]:
+        idx = self._indices(indices)
+        if self._workers is None:
+            return self.world_op(idx, op, name, payloads)
+        mine = [[k for k, i in enumerate(idx) if i in share] for share in self._workers.shares]
+        parts = self._workers.run(
+            "world_op",
+            lambda w, r: ([idx[k] - r.start for k in mine[w]], op, name, [payloads[k] for k in mine[w]]),
+        )
+        out: list[Any] = [None] * len(idx)
+        for ks, part in zip(mine, parts, strict=True):
+            for k, v in zip(ks, part, strict=True):
+                out[k] = v
+        return out
 
     def close_extras(self, **kwargs: Any) -> None:
+        if self._workers is not None:
+            self._workers.close()
+            self._workers = None
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None
-        for env in self.envs:
+        for env in self._worlds:
             env.close()
 
     # --- internals -------------------------------------------------------------------------------
     def _advance(self, worlds: range, stepping: np.ndarray) -> None:
         for i in worlds:
             if stepping[i]:
-                self.envs[i].advance()
+                self._worlds[i].advance()
 
     def _finish(self, stepping: np.ndarray) -> list[tuple[Any, float, bool, bool, dict[str, Any], Any]]:
         """Per world (obs, reward, terminated, truncated, info, same_step's final (obs, info) or None):
@@ -235,7 +356,7 @@ class GantryVectorEnv(VectorEnv):
         limit = self.max_episode_steps
         same_step = self.autoreset_mode == AutoresetMode.SAME_STEP
         results: list[tuple[Any, float, bool, bool, dict[str, Any], Any]] = []
-        for i, env in enumerate(self.envs):
+        for i, env in enumerate(self._worlds):
             if not stepping[i]:  # next_step: this step is the reset of the world whose episode ended
                 obs, info = env.reset()
                 self._elapsed[i] = 0
@@ -251,6 +372,13 @@ class GantryVectorEnv(VectorEnv):
                 self._elapsed[i] = 0
             results.append((obs, reward, terminated, truncated, info, final))
         return results
+
+    def _indices(self, indices: Sequence[int]) -> list[int]:
+        idx = [int(i) for i in indices]
+        bad = [i for i in idx if not 0 <= i < self.num_envs]
+        if bad:
+            raise GantryValueError(f"world indices must be in [0, {self.num_envs}); got {bad}")
+        return idx
 
     def _seeds(self, seed: int | Sequence[int | None] | None) -> list[int | None]:
         if seed is None:
@@ -292,6 +420,101 @@ class GantryVectorEnv(VectorEnv):
             out[key] = arr
             out["_" + key] = mask
         return out
+
+
+def _shares(n: int, parts: int) -> list[range]:
+    """``parts`` contiguous ranges of n worlds, as equal as can be."""
+    bounds = np.linspace(0, n, parts + 1).round().astype(int)
+    return [range(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+
+
+def _concat_obs(parts: Sequence[Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
+class _Workers:
+    """Worker processes, each holding a contiguous share of the worlds in a ``GantryVectorEnv`` of its own
+    (its worlds in-process, stepped one after another by the single env's code), driven over pipes."""
+
+    def __init__(self, shares: list[range], world_kwargs: Mapping[str, Any]) -> None:
+        ctx: Any = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
+        self.shares = shares
+        self._conns: list[Connection] = []
+        self._procs: list[BaseProcess] = []
+        for share in shares:
+            parent, child = ctx.Pipe()
+            proc = ctx.Process(target=_worker_main, args=(child, len(share), dict(world_kwargs)), daemon=True)
+            proc.start()
+            child.close()
+            self._conns.append(parent)
+            self._procs.append(proc)
+        try:
+            self._gather()  # each worker's worlds built (or its error)
+        except BaseException:
+            self.close()
+            raise
+
+    def run(self, command: str, args_of: Callable[[int, range], tuple[Any, ...]]) -> list[Any]:
+        """Send ``command`` to every worker with its arguments ``args_of(worker, share)``; their results."""
+        for w, (conn, share) in enumerate(zip(self._conns, self.shares, strict=True)):
+            conn.send((command, args_of(w, share)))
+        return self._gather()
+
+    def _gather(self) -> list[Any]:
+        results, error = [], None
+        for w, conn in enumerate(self._conns):
+            try:
+                status, value = conn.recv()
+            except EOFError:
+                self._procs[w].join(timeout=5)
+                status, value = (
+                    "error",
+                    GantryValueError(f"vector env worker {w} died (exit code {self._procs[w].exitcode})"),
+                )
+            if status == "error" and error is None:
+                error = value
+            results.append(value)
+        if error is not None:
+            raise error
+        return results
+
+    def close(self) -> None:
+        for conn, proc in zip(self._conns, self._procs, strict=True):
+            if proc.is_alive():
+                try:
+                    conn.send(("close", ()))
+                    conn.recv()
+                except (BrokenPipeError, EOFError):
+                    pass
+            proc.join(timeout=10)
+            if proc.is_alive():
+                proc.terminate()
+            conn.close()
+        self._conns, self._procs = [], []
+
+
+def _worker_main(conn: Connection, num_envs: int, world_kwargs: dict[str, Any]) -> None:
+    """A worker process: its worlds, then one command at a time until ``close``."""
+    try:
+        venv = GantryVectorEnv(num_envs=num_envs, **world_kwargs)
+    except BaseException as e:  # noqa: BLE001 - the parent re-raises it
+        conn.send(("error", e))
+        return
+    conn.send(("ok", None))
+    while True:
+        try:
+            command, args = conn.recv()
+        except (EOFError, KeyboardInterrupt):
+            break
+        if command == "close":
+            venv.close()
+            conn.send(("ok", None))
+            break
+        try:
+            conn.send(("ok", getattr(venv, command)(*args)))
+        except Exception as e:  # noqa: BLE001 - the parent re-raises it
+            conn.send(("error", e))
+    conn.close()
 
 
 __all__ = ["AUTORESET_MODES", "GantryVectorEnv"]
