@@ -43,6 +43,7 @@ bench: venv
 	$(PY) -m benchmarks.ik_benchmark
 	$(PY) -m benchmarks.throughput
 	$(PY) -m benchmarks.vector_throughput
+	$(PY) -m benchmarks.ppo_throughput
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info

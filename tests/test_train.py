@@ -241,6 +241,7 @@ def test_no_finetune_stops_after_teacher(tmp_path: Path) -> None:
         (["--algo", "sac", "--env", "GantryReach-v0", "--teacher", "oracle"], "unknown --teacher"),
         (["--algo", "ppo", "--env", "GantryReachDense-v0", "--n-envs", "0"], "--n-envs must be a positive"),
         (["--algo", "ppo", "--env", "GantryReachDense-v0", "--env-threads", "0"], "--env-threads must be a positive"),
+        (["--algo", "ppo", "--env", "GantryReachDense-v0", "--env-workers", "-1"], "--env-workers must be 0"),
         (["--algo", "sac", "--env", "GantryStack-v1", "--teacher-opt", "gates={yaw: 0.1}"], "unknown gate(s) ['yaw']"),
         (["--algo", "sac", "--env", "GantryStack-v1", "--teacher-opt", "gates=0.1"], "gates must be a mapping"),
         (["--algo", "sac", "--env", "GantryReach-v0", "--teacher-opt", "hold_steps"], "expects KEY=VALUE"),
@@ -330,29 +331,30 @@ def test_compare_writes_table_chart_curves(tmp_path: Path) -> None:
 
 def test_n_envs_trains_on_the_native_vector_env(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """--n-envs 3 --env-threads 2: the training env is the SB3 adapter of the vector env with 3 worlds,
-    and the run gives the same policy as with 1 thread (the threads change nothing)."""
+    and the run gives the same policy as with 1 thread or with 2 worker processes (neither changes
+    anything)."""
     from gantry_env.sb3 import GantrySB3VecEnv
 
-    seen: list[tuple[int, int]] = []
+    seen: list[tuple[int, int, int]] = []
     make_env = T.Run.make_env
 
     def spy(self: T.Run) -> object:
         venv = make_env(self)
         assert isinstance(venv.venv, GantrySB3VecEnv)
-        seen.append((venv.num_envs, venv.venv.venv.num_threads))
+        seen.append((venv.num_envs, venv.venv.venv.num_threads, venv.venv.venv.num_workers))
         return venv
 
     monkeypatch.setattr(T.Run, "make_env", spy)
     outs = []
-    for threads in ("2", "1"):
-        out = tmp_path / f"run{threads}"
-        argv = _args("ppo", "GantryReachDense-v1", 192, out, "--n-envs", "3", "--env-threads", threads)
-        assert T.main(argv) == 0
+    for k, extra in enumerate([["--env-threads", "2"], ["--env-threads", "1"], ["--env-workers", "2"]]):
+        out = tmp_path / f"run{k}"
+        assert T.main(_args("ppo", "GantryReachDense-v1", 192, out, "--n-envs", "3", *extra)) == 0
         outs.append(out)
-    assert seen == [(3, 2), (3, 1)]
+    assert seen == [(3, 2, 0), (3, 1, 0), (3, 1, 2)]
     a = T.algo_class("ppo").load(outs[0] / "policy.zip", device="cpu").policy.state_dict()
-    b = T.algo_class("ppo").load(outs[1] / "policy.zip", device="cpu").policy.state_dict()
-    assert a.keys() == b.keys() and all(np.array_equal(a[k].numpy(), b[k].numpy()) for k in a)
+    for other in outs[1:]:
+        b = T.algo_class("ppo").load(other / "policy.zip", device="cpu").policy.state_dict()
+        assert a.keys() == b.keys() and all(np.array_equal(a[k].numpy(), b[k].numpy()) for k in a)
 
 
 def test_across_seeds_statistics() -> None:

@@ -492,22 +492,40 @@ def throughput_async_table(root: Path = ROOT) -> str:
     return table(["env", "control", "`make_vec` async workers", "env steps/s"], rows, "llrr")
 
 
+def _on(n: int, mode: str) -> str:
+    """'1 thread', '2 threads', '1 process', '2 processes': what N worlds run on."""
+    unit = {"threads": "thread", "processes": "process"}[mode]
+    return f"{n} {unit}" if n == 1 else f"{n} {mode}"
+
+
 def vector_throughput_table(root: Path = ROOT) -> str:
     d = _bench(root, "vector_throughput")
     singles = d["single"]
     rows = []
     for v in d["vector"]:
         single = singles[f"{v['env_id']}|{v['control_type']}"]["steps_per_s"]
-        rows.append([f"`{v['env_id']}`", v["control_type"], v["num_envs"], v["threads"],
+        rows.append([f"`{v['env_id']}`", v["control_type"], v["num_envs"], _on(v["threads"], v["mode"]),
                      f"{v['env_steps_per_s']:,.0f}", f"{v['physics_limit_steps_per_s']:,.0f}",
-                     f"{100 * v['fraction_of_limit']:.0f} %", f"{v['env_steps_per_s'] / single:.1f}x"])  # fmt: skip
+                     f"{100 * v['fraction_of_limit']:.0f} %", f"{v['env_steps_per_s'] / single:.1f}x",
+                     f"{v['memory_mb_per_world']:.1f}"])  # fmt: skip
     for s in singles.values():
-        rows.append([f"`{s['env_id']}` single (`gymnasium.make`)", s["control_type"], 1, 1, f"{s['steps_per_s']:,.0f}",
-                     f"{s['physics_limit_steps_per_s']:,.0f}",
-                     f"{100 * s['steps_per_s'] / s['physics_limit_steps_per_s']:.0f} %", "1.0x"])  # fmt: skip
-    header = ["env", "control", "N", "threads", "env steps/s", "physics limit [steps/s]", "of the limit",
-              "vs single env"]  # fmt: skip
-    return table(header, rows, "llrrrrrr")
+        rows.append([f"`{s['env_id']}` single (`gymnasium.make`)", s["control_type"], 1, _on(1, "threads"),
+                     f"{s['steps_per_s']:,.0f}", f"{s['physics_limit_steps_per_s']:,.0f}",
+                     f"{100 * s['steps_per_s'] / s['physics_limit_steps_per_s']:.0f} %", "1.0x", ""])  # fmt: skip
+    header = ["env", "control", "N", "on", "env steps/s", "threaded physics limit [steps/s]", "of the limit",
+              "vs single env", "memory [MB / world]"]  # fmt: skip
+    return table(header, rows, "llrlrrrrr")
+
+
+def ppo_throughput_table(root: Path = ROOT) -> str:
+    """``benchmarks/results/ppo_throughput.json``: PPO's env steps/s in train.train per way of stepping."""
+    d = _bench(root, "ppo_throughput")
+    base = d["modes"][d["goal"]["vs"]]["training_steps_per_s"]
+    rows = [[name, f"`{' '.join(m['args'])}`", f"{m['rollout_steps_per_s']:,.0f}", f"{m['training_steps_per_s']:,.0f}",
+             f"{m['training_steps_per_s'] / base:.2f}x"] for name, m in d["modes"].items()]  # fmt: skip
+    header = ["worlds", "train.train options", "rollouts [env steps/s]", "with PPO's updates [env steps/s]",
+              f"vs {d['goal']['vs']}"]  # fmt: skip
+    return table(header, rows, "llrrr")
 
 
 def collision_cost_table(root: Path = ROOT) -> str:
@@ -847,6 +865,7 @@ TABLES: dict[str, Callable[[Path], str]] = {
     "throughput": throughput_table,
     "throughput_async": throughput_async_table,
     "vector_throughput": vector_throughput_table,
+    "ppo_throughput": ppo_throughput_table,
     "collision_cost": collision_cost_table,
     "exploration": exploration_table,
     "render_speed": render_speed_table,

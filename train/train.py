@@ -326,7 +326,10 @@ class Run:
                 f"one env at a time, which needs --n-envs 1 (got {self.n_envs}); with bc/dagger, --no-finetune "
                 "keeps no replay buffer"
             )
-        self.env_threads = min(self.n_envs, os.cpu_count() or 1) if args.env_threads is None else args.env_threads
+        if args.env_threads is not None:
+            self.env_threads = args.env_threads
+        else:  # worker processes already use the cores: one physics thread each
+            self.env_threads = 1 if args.env_workers else min(self.n_envs, os.cpu_count() or 1)
         if self.env_threads < 1:
             raise TrainError(f"--env-threads must be a positive integer; got {self.env_threads}")
         self.env_workers = args.env_workers
@@ -793,7 +796,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--env-threads",
         type=int,
         default=None,
-        help="threads stepping them (default: min(n-envs, CPU cores); results do not depend on it)",
+        help="threads stepping them, in each worker process if any (default: min(n-envs, CPU cores), with "
+        "--env-workers 1; results do not depend on it)",
     )
     p.add_argument(
         "--env-workers",

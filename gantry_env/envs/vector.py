@@ -401,25 +401,38 @@ class GantryVectorEnv(VectorEnv):
     def _batch_infos(self, infos: Sequence[Mapping[str, Any] | None]) -> dict[str, Any]:
         """Gymnasium's vector info format: ``info[key]`` (num_envs,) and the mask ``info["_" + key]``."""
         out: dict[str, Any] = {}
-        keys: dict[str, None] = {}
-        for info in infos:
-            if info is not None:
-                keys.update(dict.fromkeys(info))
+        present = [info for info in infos if info is not None]
+        if not present:
+            return out
+        first = present[0]
+        # the usual case: every world has an info with the same keys (one pass per key)
+        same = len(present) == len(infos) and all(info.keys() == first.keys() for info in present)
+        keys = first.keys() if same else dict.fromkeys(k for info in present for k in info)
         for key in keys:
-            mask = np.array([info is not None and key in info for info in infos])
-            values = [info[key] if info is not None and key in info else None for info in infos]
-            sample = next(v for v in values if v is not None)
-            if isinstance(sample, bool | np.bool_):
-                arr = np.array([bool(v) if v is not None else False for v in values])
-            elif isinstance(sample, int | float | np.number):
-                arr = np.array([float(v) if v is not None else 0.0 for v in values])
-            elif isinstance(sample, np.ndarray):
-                arr = np.stack([v if v is not None else np.zeros_like(sample) for v in values])
+            if same:
+                mask = np.ones(len(infos), dtype=bool)
+                values = [info[key] for info in present]
             else:
-                arr = np.array(values, dtype=object)
-            out[key] = arr
+                mask = np.array([info is not None and key in info for info in infos])
+                values = [info[key] if info is not None and key in info else None for info in infos]
+            out[key] = _batch_values(values)
             out["_" + key] = mask
         return out
+
+
+def _batch_values(values: list[Any]) -> np.ndarray:
+    """One info key's values of every world as an array (None: a world without it, 0 / False there)."""
+    sample = next(v for v in values if v is not None)
+    full = not any(v is None for v in values)
+    if isinstance(sample, bool | np.bool_):
+        return np.array(values, dtype=bool) if full else np.array([bool(v) if v is not None else False for v in values])
+    if isinstance(sample, int | float | np.number):
+        if full:
+            return np.array(values, dtype=np.float64)
+        return np.array([float(v) if v is not None else 0.0 for v in values])
+    if isinstance(sample, np.ndarray):
+        return np.stack([v if v is not None else np.zeros_like(sample) for v in values])
+    return np.array(values, dtype=object)
 
 
 def _shares(n: int, parts: int) -> list[range]:
