@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from expert_runs import KNOWN_SLOW_FAILURES
 
 import gantry_env  # noqa: F401  (first: selects the GL backend before mujoco is imported)
 from gantry_env.envs.scene import scene_model
@@ -19,6 +20,14 @@ from gantry_env.model.assets import assets_dir as _assets_dir
 
 #: the generated MJCF files, and the pick-and-place task's scene (built as the env builds it)
 SCENES = (C.GANTRY_XML, C.SCENE_XML, C.GANTRY_V1_XML, C.SCENE_V1_XML, PickAndPlace.name)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The slow tests that fail on a recorded finding: expected to fail, strictly (see ``KNOWN_SLOW_FAILURES``)."""
+    for item in items:
+        reason = KNOWN_SLOW_FAILURES.get(item.nodeid)
+        if reason is not None:
+            item.add_marker(pytest.mark.xfail(reason=reason, strict=True))
 
 
 @pytest.fixture(scope="session")

@@ -28,6 +28,34 @@ from gantry_env.registration import ENV_SPECS, control_types_of
 SLOW_EPISODES = 300
 SLOW_MIN_LOWER_BOUND = 0.98
 
+_SEE = " (docs/testing.md#slow-tests)"
+_EJECTED = "known: a box wedged against the other and the floor leaves at 2-3 m/s" + _SEE
+_FINGERS = "known: a finger plate strikes a frame post and the fingers sit 5.9 mm past their stop" + _SEE
+#: slow tests that fail on findings left open (docs/testing.md, "Slow tests"): node id -> the finding.
+#: conftest marks each ``xfail(strict=True)``: it still runs and must fail as recorded, so a fix (or
+#: a change that moves the failure) shows as an unexpected pass; any other slow test failing is new
+KNOWN_SLOW_FAILURES = {
+    "tests/test_env_fuzz.py::test_fuzz_long[GantryStack-v1-ee]": _EJECTED,
+    "tests/test_env_fuzz.py::test_fuzz_long[GantryStack-v2-ee]": _EJECTED,
+    **{
+        f"tests/test_env_fuzz.py::test_fuzz_long[{i}-joints]": _FINGERS
+        for i in (
+            "GantryReach-v1",
+            "GantryReach-v2",
+            "GantryRackRetrieve-v1",
+            "GantryRackRetrieve-v2",
+            "GantryRackStore-v1",
+            "GantryRackStore-v2",
+        )
+    },
+    "tests/test_env_fuzz.py::test_fuzz_long[GantryPickAndPlace-v2-ee]": (
+        "known: open fingers driven down onto the box at full speed sink a pad 5.4 mm into it" + _SEE
+    ),
+    "tests/test_randomization.py::test_scripted_experts_under_the_default_ranges_slow[GantryPickAndPlace-v1-joints]": (
+        "known: 298 of 300, the tcp circling 15-25 mm above the box under randomised gains" + _SEE
+    ),
+}
+
 
 def _twin_key(env_id: str) -> tuple[object, ...]:
     kwargs, _ = ENV_SPECS[env_id]
