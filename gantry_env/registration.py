@@ -98,6 +98,20 @@ def control_types_of(eid: str) -> tuple[str, ...]:
     return task_class(kwargs["task"]).control_types_of(kwargs["version"])
 
 
+def sparse_twin(eid: str) -> str | None:
+    """The sparse id of a Dense id's task, version and arguments (None for a sparse id). Under a policy
+    that reads only the observation the two run the same episodes step for step; only the reward differs."""
+    control_types_of(eid)  # a known id
+    kwargs = ENV_SPECS[eid][0]
+    if kwargs["reward_type"] == "sparse":
+        return None
+    same = {k: v for k, v in kwargs.items() if k != "reward_type"}
+    for other, (kw, _) in ENV_SPECS.items():
+        if kw["reward_type"] == "sparse" and {k: v for k, v in kw.items() if k != "reward_type"} == same:
+            return other
+    return None
+
+
 #: gymnasium's note on making an id while a newer version of it is registered ("... is out of date")
 OUT_OF_DATE = r".*is out of date\. You should consider upgrading to version"
 

@@ -23,7 +23,7 @@ import numpy as np
 
 import gantry_env
 from gantry_env.evaluation import wilson_interval
-from gantry_env.registration import ENV_SPECS, control_types_of
+from gantry_env.registration import control_types_of, sparse_twin
 
 SLOW_EPISODES = 300
 SLOW_MIN_LOWER_BOUND = 0.98
@@ -57,14 +57,8 @@ KNOWN_SLOW_FAILURES = {
 }
 
 
-def _twin_key(env_id: str) -> tuple[object, ...]:
-    kwargs, _ = ENV_SPECS[env_id]
-    return tuple(sorted((k, str(v)) for k, v in kwargs.items() if k != "reward_type"))
-
-
-_SPARSE_BY_KEY = {_twin_key(i): i for i in gantry_env.ENV_IDS if ENV_SPECS[i][0]["reward_type"] == "sparse"}
 #: Dense id -> the sparse id of the same task, version and arguments
-DENSE_TWINS = {i: _SPARSE_BY_KEY[_twin_key(i)] for i in gantry_env.ENV_IDS if ENV_SPECS[i][0]["reward_type"] == "dense"}
+DENSE_TWINS = {i: t for i in gantry_env.ENV_IDS if (t := sparse_twin(i)) is not None}
 SPARSE_IDS = tuple(i for i in gantry_env.ENV_IDS if i not in DENSE_TWINS)
 #: (id, control type) of every sparse id
 SPARSE_CASES = [(i, ct) for i in SPARSE_IDS for ct in control_types_of(i)]

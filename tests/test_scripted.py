@@ -20,7 +20,7 @@ from gantry_env.envs.robot import ROBOT_OBS, control_types, gripper_yaw, tcp_rot
 from gantry_env.envs.tasks.pick_and_place import PickAndPlace, ScriptedPickAndPlace, box_yaw
 from gantry_env.envs.tasks.reach import ScriptedReach
 from gantry_env.policies import make_scripted_policy
-from gantry_env.registration import control_types_of
+from gantry_env.registration import control_types_of, sparse_twin
 
 CASES = [(env_id, ct) for env_id in gantry_env.ENV_IDS for ct in control_types_of(env_id)]
 
@@ -258,6 +258,16 @@ def test_box_is_carried_at_the_carry_height(pnp_episodes: list[PnpEpisode]) -> N
 
 
 DENSE_CASES = [(i, ct) for i in DENSE_TWINS for ct in control_types_of(i)]
+
+
+def test_every_dense_id_has_a_sparse_twin() -> None:
+    """``sparse_twin``: each Dense id's twin is the sparse id of its task and version; a sparse id has none."""
+    for i in gantry_env.ENV_IDS:
+        twin = sparse_twin(i)
+        if "Dense" in i:
+            assert twin == i.replace("Dense", ""), i
+        else:
+            assert twin is None, i
 
 
 @pytest.mark.parametrize(("env_id", "control_type"), DENSE_CASES)

@@ -219,7 +219,7 @@ def envs_table(root: Path = ROOT) -> str:
     import gantry_env
     from gantry_env.envs.robot import ACTION_SIZES
     from gantry_env.envs.tasks import Task
-    from gantry_env.registration import ENV_SPECS, control_types_of
+    from gantry_env.registration import ENV_SPECS, control_types_of, sparse_twin
 
     rows = []
     for eid in gantry_env.ENV_IDS:
@@ -240,6 +240,8 @@ def envs_table(root: Path = ROOT) -> str:
         cts = control_types_of(eid)
         actions = ", ".join(f"`{ct}` {ACTION_SIZES[kwargs['version']][ct]}" for ct in cts)
         s = scripted_result(eid, cts[0], root)
+        if s is None and (twin := sparse_twin(eid)) is not None:  # a Dense id: its sparse twin's episodes
+            s = scripted_result(twin, cts[0], root)
         scripted = f"{s['success_rate']:.3f} ({s['episodes']:,})" if s else DASH
         if s is None and (h := scripted_held_out(eid, root)) is not None:
             scripted = f"{h['success_rate']:.3f} ({h['episodes']:,})"
