@@ -283,9 +283,7 @@ class GantryVectorEnv(VectorEnv):
         any other value for all of them."""
         if not isinstance(values, list | tuple):
             values = [values] * self.num_envs
-        if len(values) != self.num_envs:
-            raise GantryValueError(f"set_attr needs one value per world ({self.num_envs}); got {len(values)}")
-        self.set_attr_worlds(range(self.num_envs), name, list(values))
+        self.set_attr_worlds(range(self.num_envs), name, list(values))  # it checks one value per world
 
     def call_worlds(
         self, indices: Sequence[int], name: str, args: Sequence[Any] = (), kwargs: Mapping[str, Any] | None = None
